@@ -8,10 +8,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <charconv>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "log.hpp"
 
@@ -22,7 +22,6 @@ namespace fs = std::filesystem;
 
 constexpr const char* kGyroBwAttr = "in_anglvel_filter_low_pass_3db_frequency";
 constexpr const char* kAccelBwAttr = "in_accel_filter_low_pass_3db_frequency";
-constexpr const char* kAxes = "xyz";
 
 // IIO_VAL_INT_PLUS_NANO / _MICRO style numbers.
 std::string nano(double v) {
@@ -37,11 +36,16 @@ std::string micro(double v) {
 }
 std::string integer(double v) { return std::to_string(static_cast<long long>(std::llround(v))); }
 
-std::string read_small_file(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+bool is_writable(std::string_view attr) { return attr == kGyroBwAttr || attr == kAccelBwAttr; }
+
+// The raw files of a device, in the order of IioMirror::RawValue.
+constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw", "in_accel_x_raw",
+                                    "in_accel_y_raw",   "in_accel_z_raw",   "in_temp_raw"};
+
+mode_t current_umask() {
+  const mode_t m = ::umask(0);
+  ::umask(m);
+  return m;
 }
 
 }  // namespace
@@ -67,24 +71,61 @@ std::string format_mount_matrix(const fusion::Mat3& m) {
 IioMirror::IioMirror(std::string root, const config::DaemonConfig& config, const std::vector<SensorInfo>& sensors)
     : root_(std::move(root)), config_(config), sensors_(sensors) {}
 
-std::string IioMirror::device_dir(int index) const { return root_ + "/iio:device" + std::to_string(index); }
+IioMirror::~IioMirror() { close_dirs(); }
 
-void IioMirror::write(const std::string& dir, const std::string& attr, const std::string& value) {
-  const std::string path = dir + "/" + attr, tmp = dir + "/." + attr + ".tmp";
-  const std::string text = value + "\n";
-  const bool writable = attr == kGyroBwAttr || attr == kAccelBwAttr;
-  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, writable ? 0664 : 0444);
+void IioMirror::close_dirs() {
+  for (Device& d : devices_)
+    if (d.fd >= 0) {
+      ::close(d.fd);
+      d.fd = -1;
+    }
+}
+
+void IioMirror::failed(const Device& d, const char* attr, const char* what) {
+  if (!failing_)
+    log_warning("mirror: cannot %s %s/%s: %s (further failures are not logged until a write succeeds)", what,
+                d.path.c_str(), attr, std::strerror(errno));
+  failing_ = true;
+}
+
+bool IioMirror::replace(Device& d, const char* attr, std::string_view text) {
+  char tmp[96];
+  std::snprintf(tmp, sizeof tmp, ".%s.tmp", attr);
+  const mode_t mode = is_writable(attr) ? 0664 : 0444;
+  const int fd = ::openat(d.fd, tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
   if (fd < 0) {
-    log_warning("mirror: cannot write %s: %s", tmp.c_str(), std::strerror(errno));
-    return;
+    failed(d, attr, "write");
+    return false;
   }
-  fchmod(fd, writable ? 0664 : 0444);  // not the umask's say
+  if (mode & umask_) ::fchmod(fd, mode);  // the mode is the ABI's, not the umask's
   const ssize_t n = ::write(fd, text.data(), text.size());
   ::close(fd);
-  if (n != static_cast<ssize_t>(text.size()) || ::rename(tmp.c_str(), path.c_str()) != 0) {
-    log_warning("mirror: cannot replace %s: %s", path.c_str(), std::strerror(errno));
-    ::unlink(tmp.c_str());
+  if (n != static_cast<ssize_t>(text.size()) || ::renameat(d.fd, tmp, d.fd, attr) != 0) {
+    failed(d, attr, "replace");
+    ::unlinkat(d.fd, tmp, 0);
+    return false;
   }
+  if (failing_) {
+    log_info("mirror: writing %s again", root_.c_str());
+    failing_ = false;
+  }
+  return true;
+}
+
+void IioMirror::write(Device& d, const char* attr, std::string_view value) {
+  std::string text(value);
+  text += '\n';
+  replace(d, attr, text);
+}
+
+void IioMirror::write_raw(Device& d, RawValue v, long long value) {
+  char buf[24];
+  auto [end, ec] = std::to_chars(buf, buf + sizeof buf - 1, value);
+  *end++ = '\n';
+  const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  std::string& held = d.raw_text[v];
+  if (text == held) return;  // a rename for an unchanged value is wasted work
+  if (replace(d, kRawAttr[v], text)) held.assign(text);
 }
 
 void IioMirror::create(double gyro_bw, double accel_bw) {
@@ -92,97 +133,120 @@ void IioMirror::create(double gyro_bw, double accel_bw) {
   fs::create_directories(root_, ec);
   if (ec) throw std::runtime_error("mirror.path: cannot create " + root_ + ": " + ec.message());
   created_ = true;
-  const std::string rate = micro(config_.rate_hz);
-  for (int d = 0; d <= static_cast<int>(sensors_.size()); ++d) {
-    const std::string dir = device_dir(d);
-    fs::create_directories(dir, ec);
-    if (ec) throw std::runtime_error("mirror.path: cannot create " + dir + ": " + ec.message());
-    write(dir, "current_timestamp_clock", "monotonic");
-    write(dir, "sampling_frequency", integer(config_.rate_hz));
+  umask_ = current_umask();
+  close_dirs();
+  devices_.assign(sensors_.size() + 1, Device{});
+  for (std::size_t d = 0; d < devices_.size(); ++d) {
+    Device& dev = devices_[d];
+    dev.path = root_ + "/iio:device" + std::to_string(d);
+    fs::create_directories(dev.path, ec);
+    if (ec) throw std::runtime_error("mirror.path: cannot create " + dev.path + ": " + ec.message());
+    dev.fd = ::open(dev.path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dev.fd < 0) throw std::runtime_error("mirror.path: cannot open " + dev.path + ": " + std::strerror(errno));
+    write(dev, "current_timestamp_clock", "monotonic");
+    write(dev, "sampling_frequency", integer(config_.rate_hz));
     if (d == 0) {
-      write(dir, "name", "imufuse");
-      write(dir, "in_anglvel_scale", nano(kFusedAnglvelScale));
-      write(dir, "in_accel_scale", nano(kFusedAccelScale));
-      write(dir, "in_temp_scale", nano(1.0));  // raw is m degC already
-      write(dir, "in_temp_offset", "0");
-      write(dir, "in_anglvel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
-      write(dir, "in_accel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
-      write(dir, "sampling_frequency_available", integer(config_.rate_hz));
+      write(dev, "name", "imufuse");
+      write(dev, "in_anglvel_scale", nano(kFusedAnglvelScale));
+      write(dev, "in_accel_scale", nano(kFusedAccelScale));
+      write(dev, "in_temp_scale", nano(1.0));  // raw is m degC already
+      write(dev, "in_temp_offset", "0");
+      write(dev, "in_anglvel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
+      write(dev, "in_accel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
+      write(dev, "sampling_frequency_available", integer(config_.rate_hz));
       set_bandwidths(gyro_bw, accel_bw);
     } else {
-      const SensorInfo& s = sensors_[static_cast<std::size_t>(d - 1)];
-      const config::SensorConfig& sc = config_.sensors[static_cast<std::size_t>(d - 1)];
-      write(dir, "name", s.model);
-      write(dir, "in_anglvel_scale", nano(s.gyro_scale));
-      write(dir, "in_accel_scale", nano(s.accel_scale));
-      write(dir, "in_temp_scale", nano(s.temp_scale * 1000));
-      write(dir, "in_temp_offset", micro(s.temp_offset));
-      write(dir, "in_anglvel_mount_matrix", format_mount_matrix(sc.mount_matrix));
-      write(dir, "in_accel_mount_matrix", format_mount_matrix(sc.mount_matrix));
-      write(dir, "sampling_frequency_available", "10 20 50 100 200 500");
+      const SensorInfo& s = sensors_[d - 1];
+      const config::SensorConfig& sc = config_.sensors[d - 1];
+      write(dev, "name", s.model);
+      write(dev, "in_anglvel_scale", nano(s.gyro_scale));
+      write(dev, "in_accel_scale", nano(s.accel_scale));
+      write(dev, "in_temp_scale", nano(s.temp_scale * 1000));
+      write(dev, "in_temp_offset", micro(s.temp_offset));
+      write(dev, "in_anglvel_mount_matrix", format_mount_matrix(sc.mount_matrix));
+      write(dev, "in_accel_mount_matrix", format_mount_matrix(sc.mount_matrix));
+      write(dev, "sampling_frequency_available", "10 20 50 100 200 500");
     }
   }
 }
 
 void IioMirror::set_bandwidths(double gyro_hz, double accel_hz) {
+  if (devices_.empty()) return;
   written_gyro_bw_ = micro(gyro_hz) + "\n";
   written_accel_bw_ = micro(accel_hz) + "\n";
-  write(device_dir(0), kGyroBwAttr, micro(gyro_hz));
-  write(device_dir(0), kAccelBwAttr, micro(accel_hz));
+  write(devices_[0], kGyroBwAttr, micro(gyro_hz));
+  write(devices_[0], kAccelBwAttr, micro(accel_hz));
 }
 
 void IioMirror::update(const OutputSample& o) {
-  const std::string dev0 = device_dir(0);
+  if (devices_.empty()) return;
+  auto lsb = [](double v, double scale) { return std::llround(v / scale); };
+  Device& fused = devices_[0];
   for (int a = 0; a < 3; ++a) {
-    const std::string axis(1, kAxes[a]);
-    if (o.fused.valid >> a & 1u)
-      write(dev0, "in_anglvel_" + axis + "_raw", integer(o.fused.gyro[a] / kFusedAnglvelScale));
+    if (o.fused.valid >> a & 1u) write_raw(fused, RawValue(kGyroX + a), lsb(o.fused.gyro[a], kFusedAnglvelScale));
     if (o.fused.valid >> (3 + a) & 1u)
-      write(dev0, "in_accel_" + axis + "_raw", integer(o.fused.accel[a] / kFusedAccelScale));
+      write_raw(fused, RawValue(kAccelX + a), lsb(o.fused.accel[a], kFusedAccelScale));
   }
-  if (std::isfinite(o.fused.temp)) write(dev0, "in_temp_raw", integer(o.fused.temp * 1000));
+  if (std::isfinite(o.fused.temp)) write_raw(fused, kTemp, std::llround(o.fused.temp * 1000));
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     const fusion::SensorSample& s = o.input.sensor[i];
     const SensorInfo& info = sensors_[i];
-    const std::string dir = device_dir(static_cast<int>(i) + 1);
+    Device& dev = devices_[i + 1];
     for (int a = 0; a < 3; ++a) {
-      const std::string axis(1, kAxes[a]);
-      if (s.has(a)) write(dir, "in_anglvel_" + axis + "_raw", integer(s.gyro[a] / info.gyro_scale));
-      if (s.has(3 + a)) write(dir, "in_accel_" + axis + "_raw", integer(s.accel[a] / info.accel_scale));
+      if (s.has(a)) write_raw(dev, RawValue(kGyroX + a), lsb(s.gyro[a], info.gyro_scale));
+      if (s.has(3 + a)) write_raw(dev, RawValue(kAccelX + a), lsb(s.accel[a], info.accel_scale));
     }
-    if (s.temp_valid) write(dir, "in_temp_raw", integer(s.temp / info.temp_scale - info.temp_offset));
+    if (s.temp_valid) write_raw(dev, kTemp, std::llround(s.temp / info.temp_scale - info.temp_offset));
   }
+}
+
+std::string IioMirror::read_attr(const Device& d, const char* attr) const {
+  std::string text;
+  const int fd = ::openat(d.fd, attr, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return text;
+  char buf[256];
+  for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0 && text.size() < 4096;) text.append(buf, static_cast<std::size_t>(n));
+  ::close(fd);
+  return text;
 }
 
 IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_accel, double nyquist) {
   Request r;
-  const std::string dev0 = device_dir(0);
-  auto check = [&](const char* attr, std::string& written, double current, std::optional<double>& out) {
-    const std::string text = read_small_file(dev0 + "/" + attr);
+  if (devices_.empty()) return r;
+  Device& dev0 = devices_[0];
+  auto check = [&](const char* attr, std::string& written, bool& empty_seen, double current,
+                   std::optional<double>& out) {
+    const std::string text = read_attr(dev0, attr);
     if (text == written) return;
+    // A writer that has truncated the file but not yet written to it: look
+    // again at the next poll rather than revert what is on its way.
+    if (text.empty() && !std::exchange(empty_seen, true)) return;
+    empty_seen = false;
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     while (end && (*end == '\n' || *end == ' ')) ++end;
     if (end == text.c_str() || (end && *end) || !(v > 0) || !(v < nyquist)) {
+      written = micro(current) + "\n";
+      write(dev0, attr, micro(current));  // first, so the log line means it is done
       log_warning("mirror: %s: rejected '%.*s' (need a number in (0, %g) Hz); reverted", attr,
                   static_cast<int>(text.find('\n') == std::string::npos ? text.size() : text.find('\n')),
                   text.c_str(), nyquist);
-      written = micro(current) + "\n";
-      write(dev0, attr, micro(current));
       return;
     }
     out = v;
     written = micro(v) + "\n";
   };
-  check(kGyroBwAttr, written_gyro_bw_, current_gyro, r.gyro_bandwidth_hz);
-  check(kAccelBwAttr, written_accel_bw_, current_accel, r.accel_bandwidth_hz);
+  check(kGyroBwAttr, written_gyro_bw_, gyro_bw_empty_, current_gyro, r.gyro_bandwidth_hz);
+  check(kAccelBwAttr, written_accel_bw_, accel_bw_empty_, current_accel, r.accel_bandwidth_hz);
   return r;
 }
 
 void IioMirror::remove() {
   if (!created_) return;
+  close_dirs();
   std::error_code ec;
-  for (int d = 0; d <= static_cast<int>(sensors_.size()); ++d) fs::remove_all(device_dir(d), ec);
+  for (const Device& d : devices_) fs::remove_all(d.path, ec);
+  devices_.clear();
   fs::remove(root_, ec);  // only if empty: never take what is not ours
   created_ = false;
 }

@@ -3,10 +3,20 @@
 // inv_mpu6050 driver where it has them). iio:device0 is the fused virtual
 // IMU, iio:device1..N the physical sensors. Files are replaced atomically
 // (write, then rename), so a reader never sees a torn value.
+//
+// The mirror runs on the I/O thread at 10 Hz with 7 values per device, so it
+// is written to be cheap in system calls: every directory is held open and
+// reached with openat/renameat (no path walk per file), a value whose text has
+// not changed is not rewritten, and fchmod is called only when the umask
+// would take bits the file needs.
 #pragma once
 
+#include <sys/types.h>
+
+#include <array>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "acquisition_loop.hpp"
@@ -24,6 +34,9 @@ std::string format_mount_matrix(const fusion::Mat3& m);
 class IioMirror {
  public:
   IioMirror(std::string root, const config::DaemonConfig& config, const std::vector<SensorInfo>& sensors);
+  ~IioMirror();
+  IioMirror(const IioMirror&) = delete;
+  IioMirror& operator=(const IioMirror&) = delete;
 
   // Creates the tree and its constant files. Throws std::runtime_error.
   void create(double gyro_bandwidth_hz, double accel_bandwidth_hz);
@@ -44,14 +57,30 @@ class IioMirror {
   const std::string& root() const { return root_; }
 
  private:
-  void write(const std::string& device, const std::string& attr, const std::string& value);
-  std::string device_dir(int index) const;
+  // The seven values of a device that change with every sample.
+  enum RawValue { kGyroX, kGyroY, kGyroZ, kAccelX, kAccelY, kAccelZ, kTemp, kRawValues };
+  struct Device {
+    std::string path;
+    int fd = -1;                                     // the directory, held open
+    std::array<std::string, kRawValues> raw_text{};  // what each raw file holds now
+  };
+
+  void write(Device& d, const char* attr, std::string_view value);
+  void write_raw(Device& d, RawValue v, long long value);
+  bool replace(Device& d, const char* attr, std::string_view text);
+  void failed(const Device& d, const char* attr, const char* what);
+  std::string read_attr(const Device& d, const char* attr) const;
+  void close_dirs();
 
   std::string root_;
   const config::DaemonConfig& config_;
   std::vector<SensorInfo> sensors_;
+  std::vector<Device> devices_;  // [0] the fused IMU, [1..N] the sensors
   std::string written_gyro_bw_, written_accel_bw_;
+  mode_t umask_ = 022;
   bool created_ = false;
+  bool failing_ = false;     // warn once per outage, not 350 times a second
+  bool gyro_bw_empty_ = false, accel_bw_empty_ = false;  // that file was empty at the last poll
 };
 
 }  // namespace imufuse::daemon

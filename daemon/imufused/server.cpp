@@ -157,7 +157,8 @@ void Server::prune() {
 }
 
 void Server::publish(const OutputSample& s) {
-  for (auto& session : sessions_) session->deliver(s, decimate_);
+  SampleEncodings encoded(s);
+  for (auto& session : sessions_) session->deliver(encoded, decimate_);
 }
 
 std::size_t Server::clients() const {

@@ -109,18 +109,11 @@ void Session::send_json(std::string line) {
 
 void Session::send_message(std::string line) { send_json(std::move(line)); }
 
-void Session::deliver(const OutputSample& s, std::uint32_t global_decimate) {
+void Session::deliver(SampleEncodings& sample, std::uint32_t global_decimate) {
   if (!open_ || !watching_ || closing_after_write_) return;
   const std::uint64_t every = static_cast<std::uint64_t>(watch_.decimate) * global_decimate;
   if (counter_++ % every != 0) return;
-  std::string msg;
-  if (watch_.format == codec::StreamFormat::Json) {
-    codec::encode_sample_json(s.fused, watch_.raw ? &s.calibrated : nullptr, msg);
-  } else {
-    codec::encode_frame_imu(s.fused, msg);
-    if (watch_.raw) codec::encode_frame_raw(s.fused.seq, s.calibrated, msg);
-  }
-  enqueue(std::move(msg), true);
+  enqueue(sample.get(watch_.format, watch_.raw), true);
 }
 
 void Session::enqueue(std::string msg, bool is_sample) {

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "protocol_codec.hpp"
+#include "sample_encodings.hpp"
 #include "session_host.hpp"
 
 namespace imufuse::daemon {
@@ -35,8 +36,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void close_after_flush();
   bool open() const { return open_; }
 
-  // A new fused sample; `global_decimate` is the daemon-wide setting.
-  void deliver(const OutputSample& s, std::uint32_t global_decimate);
+  // A new fused sample, encoded once for all sessions; `global_decimate` is
+  // the daemon-wide setting.
+  void deliver(SampleEncodings& sample, std::uint32_t global_decimate);
   // Sends a message (already encoded as one JSON line) now.
   void send_message(std::string line);
 
