@@ -327,6 +327,7 @@ void encode_status(const StatusReport& r, std::string& out) {
   ordered_json j{{"class", "STATUS"}, {"rate", r.rate_hz}, {"samples", r.samples},
                  {"overruns", r.overruns},
                  {"jitter_ns", {{"p50", r.jitter_p50_ns}, {"p99", r.jitter_p99_ns}, {"max", r.jitter_max_ns}}},
+                 {"latency_ns", {{"p50", r.latency_p50_ns}, {"p99", r.latency_p99_ns}, {"max", r.latency_max_ns}}},
                  {"clients", r.clients}, {"dropped", r.dropped}, {"uptime_s", r.uptime_s}};
   put_settings(r.settings, j);
   j["backend"] = r.backend;

@@ -106,6 +106,11 @@ struct StatusReport {
   std::int64_t jitter_p50_ns = 0;
   std::int64_t jitter_p99_ns = 0;
   std::int64_t jitter_max_ns = 0;
+  // From a sample's t_ns to the moment the I/O thread has handed it to every
+  // client's socket: the daemon's own share of the sample -> client latency.
+  std::int64_t latency_p50_ns = 0;
+  std::int64_t latency_p99_ns = 0;
+  std::int64_t latency_max_ns = 0;
   std::uint32_t clients = 0;
   std::uint64_t dropped = 0;  // samples dropped for slow clients, all clients
   double uptime_s = 0;

@@ -1,5 +1,6 @@
 #include "daemon_config.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -299,6 +300,12 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     s.number("priority", c.realtime.priority, 0, 99);
     s.number("cpu", c.realtime.cpu, -1, 1023);
     s.boolean("lock_memory", c.realtime.lock_memory);
+    s.number("io_priority", c.realtime.io_priority, 0, 98);
+    s.number("io_cpu", c.realtime.io_cpu, -1, 1023);
+    // The I/O thread must never preempt the cycle it serves.
+    if (c.realtime.io_priority > 0 && c.realtime.io_priority >= std::max(c.realtime.priority, 1))
+      s.fail("io_priority", "must be below realtime.priority (" + std::to_string(c.realtime.priority) +
+                                "), so the I/O thread never preempts the acquisition thread");
     s.finish();
   }
 

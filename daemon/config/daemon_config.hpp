@@ -77,6 +77,8 @@ struct RealtimeConfig {
   int priority = 50;               // SCHED_FIFO priority, 0 = normal scheduling
   int cpu = -1;                    // -1 = no affinity
   bool lock_memory = true;
+  int io_priority = 0;             // SCHED_FIFO for the I/O thread, below `priority`; 0 = normal
+  int io_cpu = -1;                 // pin the I/O thread; -1 = no affinity
 };
 
 struct SocketConfig {

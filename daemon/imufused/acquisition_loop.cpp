@@ -14,6 +14,7 @@
 
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "log.hpp"
+#include "thread_policy.hpp"
 
 namespace imufuse::daemon {
 namespace {
@@ -88,23 +89,8 @@ void AcquisitionLoop::stop() {
 
 void AcquisitionLoop::setup_thread() {
   pthread_setname_np(pthread_self(), "imufused-rt");
-  if (rt_.cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(rt_.cpu, &set);
-    if (int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set))
-      log_warning("realtime.cpu = %d: cannot pin the acquisition thread (%s)", rt_.cpu, std::strerror(e));
-  }
-  if (rt_.priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = rt_.priority;
-    if (int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp)) {
-      log_warning("realtime.priority = %d: SCHED_FIFO not permitted (%s); running with normal scheduling",
-                  rt_.priority, std::strerror(e));
-    } else {
-      fifo_ = true;
-    }
-  }
+  pin_current_thread(rt_.cpu, "realtime.cpu", "acquisition");
+  fifo_ = make_current_thread_fifo(rt_.priority, "realtime.priority", "acquisition");
   // Normal threads get 50 us of timer slack; a sample clock wants none.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   prefault_stack();

@@ -9,7 +9,9 @@
 #include <cstring>
 #include <sstream>
 
+#include "imufuse/drivers/monotonic_clock.hpp"
 #include "log.hpp"
+#include "thread_policy.hpp"
 
 namespace imufuse::daemon {
 
@@ -83,11 +85,23 @@ void Daemon::wake(void* self) {
 }
 
 void Daemon::arm_wakeup() {
-  event_.async_read_some(asio::buffer(&event_buf_, sizeof event_buf_), [this](boost::system::error_code ec, std::size_t) {
+  // Wait for readability, never read: Asio's epoll is edge-triggered and
+  // every write to the eventfd is a new edge, so the counter can keep
+  // counting (2^64 writes is long past the end of time) and one system call
+  // per sample is saved. A sample pushed before the wait is armed raised its
+  // edge too early to be seen, so drain once more after arming.
+  event_.async_wait(asio::posix::stream_descriptor::wait_read, [this](boost::system::error_code ec) {
     if (ec == asio::error::operation_aborted) return;
-    drain();
     arm_wakeup();
   });
+  drain();
+}
+
+void Daemon::setup_io_thread() {
+  pin_current_thread(config_.realtime.io_cpu, "realtime.io_cpu", "I/O");
+  // SCHED_FIFO keeps the clients this thread wakes from preempting it half
+  // way through a fan-out of one sample.
+  make_current_thread_fifo(config_.realtime.io_priority, "realtime.io_priority", "I/O");
 }
 
 void Daemon::drain() {
@@ -96,6 +110,7 @@ void Daemon::drain() {
     ++published_;
     ++rate_count_;
     server_->publish(latest_);
+    sent_latency_.add(static_cast<std::int64_t>(drivers::monotonic_ns()) - latest_.fused.t_ns);
   }
   if (have_latest_ && !ready_) {
     ready_ = true;
@@ -218,6 +233,10 @@ codec::StatusReport Daemon::status() const {
   r.jitter_p50_ns = j.p50_ns;
   r.jitter_p99_ns = j.p99_ns;
   r.jitter_max_ns = j.max_ns;
+  const auto l = sent_latency_.summary();
+  r.latency_p50_ns = l.p50_ns;
+  r.latency_p99_ns = l.p99_ns;
+  r.latency_max_ns = l.max_ns;
   r.clients = static_cast<std::uint32_t>(server_->clients());
   r.dropped = server_->dropped_total();
   r.uptime_s = std::chrono::duration<double>(Clock::now() - started_).count();
@@ -297,8 +316,9 @@ int Daemon::run() {
   };
   signals_.async_wait(on_signal);
   started_ = last_mirror_ = last_watchdog_ = last_status_ = rate_since_ = Clock::now();
-  arm_wakeup();
   loop_->start();
+  setup_io_thread();  // after the acquisition thread exists, so it inherits none of this
+  arm_wakeup();
   log_info("imufused %s: %s backend, %zu sensors, %g Hz, socket %s%s%s; SCHED_FIFO %s", IMUFUSE_VERSION,
            source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
            mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "",

@@ -46,6 +46,7 @@ class Daemon final : public SessionHost {
 
  private:
   void arm_wakeup();
+  void setup_io_thread();
   void drain();
   void on_tick();
   void reload();
@@ -65,11 +66,12 @@ class Daemon final : public SessionHost {
   Notifier notifier_;
   int event_fd_ = -1;
   boost::asio::posix::stream_descriptor event_;
-  std::uint64_t event_buf_ = 0;
   boost::asio::signal_set signals_;
   boost::asio::steady_timer tick_;
   OutputSample latest_{};
   bool have_latest_ = false;
+  // t_ns -> written to every client; only the I/O thread writes it.
+  JitterHistogram sent_latency_;
   bool ready_ = false;
   std::uint64_t published_ = 0;
   // Tuning as the user set it (the pipeline's copy lives in the RT thread).

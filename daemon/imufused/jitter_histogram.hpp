@@ -1,5 +1,6 @@
-// Period-jitter histogram written by the real-time thread and read by the
-// I/O thread without locks: one relaxed atomic counter per bin. Bins are
+// A histogram of short durations (the cycle's period jitter, the daemon's
+// sample latency), written by one thread and read by another without locks:
+// one relaxed atomic counter per bin. Bins are
 // 1 us wide up to 1 ms, then 64 us wide up to ~66 ms; beyond that the last
 // bin (and `max`) catch it.
 #pragma once

@@ -280,10 +280,11 @@ struct Options {
   // write-and-rename at 10 Hz costs far more (ext4 writes back data on
   // rename-over), so the default here is tmpfs too.
   std::string dir = "/dev/shm";
-  // Diagnosis only (0 = off, the default): SCHED_FIFO for the client threads,
-  // and for the daemon's I/O thread, set from outside in the latency runs.
+  // Diagnosis only (0 = off, the default): SCHED_FIFO for the client threads.
   int client_priority = 0;
-  int io_priority = 0;
+  // The daemon's own [realtime] settings for its I/O thread and CPUs; unset,
+  // the daemon's defaults apply (what the SPEC figures are taken with).
+  std::optional<int> io_priority, cpu, io_cpu;
   std::string only;  // "", "load" or "latency"
 };
 
@@ -292,8 +293,12 @@ class Daemon {
  public:
   Daemon(const Options& o, const TempDir& dir, double rate_hz, int priority) {
     const std::string conf = dir.path(fmt("imufused-%g-%d.conf", rate_hz, priority));
-    imufuse::test::write_file(conf, fmt("[realtime]\npriority = %d\n[socket]\nmax_clients = %d\n", priority,
-                                        kMaxClients));
+    std::string realtime = fmt("[realtime]\npriority = %d\n", priority);
+    // An I/O priority is only legal below the cycle's (the daemon checks).
+    if (o.io_priority && priority > *o.io_priority) realtime += fmt("io_priority = %d\n", *o.io_priority);
+    if (o.cpu) realtime += fmt("cpu = %d\n", *o.cpu);
+    if (o.io_cpu) realtime += fmt("io_cpu = %d\n", *o.io_cpu);
+    imufuse::test::write_file(conf, realtime + fmt("[socket]\nmax_clients = %d\n", kMaxClients));
     proc_ = std::make_unique<DaemonProcess>(
         o.imufused, std::vector<std::string>{"--simulate", "--config", conf, "--rate", fmt("%g", rate_hz)},
         dir.dir().string());
@@ -572,13 +577,6 @@ LatencyRun latency_run(const Options& o, const TempDir& dir, int n_clients) {
   LatencyRun r;
   r.clients = n_clients;
   Daemon d(o, dir, kRate, 50);
-  if (o.io_priority > 0) {
-    // The main thread (TID = PID) runs the Asio I/O loop.
-    sched_param sp{};
-    sp.sched_priority = o.io_priority;
-    if (::sched_setscheduler(d.pid(), SCHED_FIFO, &sp) != 0)
-      throw std::runtime_error(std::string("--io-priority: sched_setscheduler: ") + std::strerror(errno));
-  }
   const auto reserve = static_cast<std::size_t>(kRate * (o.latency_seconds + 1)) + 64;
   ClientGroup clients(d.socket(), n_clients, reserve, o.client_priority);
   nap(std::chrono::duration<double>(o.warmup));
@@ -641,11 +639,12 @@ void usage(std::FILE* to) {
                "  --dir DIR            where the socket, mirror and configs go (default /dev/shm,\n"
                "                       tmpfs like /run on a real host; a disk filesystem makes the\n"
                "                       mirror's write-and-rename far dearer)\n"
-               "diagnosis only (off by default; the figures against SPEC §8 are without them):\n"
+               "the daemon's [realtime] settings (unset: the daemon's defaults, as SPEC §8 is measured):\n"
+               "  --io-priority P      realtime.io_priority = P, SCHED_FIFO for the I/O thread (in the\n"
+               "                       runs whose acquisition priority is above P; 0 = normal)\n"
+               "  --cpu N, --io-cpu N  realtime.cpu / realtime.io_cpu: pin the acquisition / I/O thread\n"
+               "diagnosis only (off by default):\n"
                "  --client-priority P  run the client threads at SCHED_FIFO P\n"
-               "  --io-priority P      in the latency runs, put the daemon's I/O thread (its main\n"
-               "                       thread) at SCHED_FIFO P from outside (below the acquisition\n"
-               "                       thread's 50)\n"
                "  --only load|latency  run only the CPU/RSS/jitter runs or only the latency runs\n"
                "  --help               this text\n",
                IMUFUSED_BIN);
@@ -686,6 +685,10 @@ int main(int argc, char** argv) {
         o.client_priority = static_cast<int>(value(0));
       } else if (a == "--io-priority") {
         o.io_priority = static_cast<int>(value(0));
+      } else if (a == "--cpu") {
+        o.cpu = static_cast<int>(value(-1));
+      } else if (a == "--io-cpu") {
+        o.io_cpu = static_cast<int>(value(-1));
       } else if (a == "--dir" && i + 1 < argc) {
         o.dir = argv[++i];
       } else {
@@ -696,8 +699,9 @@ int main(int argc, char** argv) {
       return 64;
     }
   }
-  if (o.client_priority > 99 || o.io_priority > 49) {
-    std::fprintf(stderr, "report_daemon: --client-priority must be 0-99 and --io-priority 0-49\n");
+  if (o.client_priority > 99 || o.io_priority.value_or(0) > 49) {
+    std::fprintf(stderr, "report_daemon: --client-priority must be 0-99 and --io-priority 0-49 (below the 50 of the "
+                 "acquisition thread)\n");
     return 64;
   }
   if (::access(o.imufused.c_str(), X_OK) != 0) {
@@ -723,10 +727,11 @@ int main(int argc, char** argv) {
   std::printf("sim backend, 4 simulated sensors, JSON clients in threads of this process, socket.max_clients = %d\n",
               kMaxClients);
   std::printf("socket and mirror under %s (%s)\n", o.dir.c_str(), fs_type(o.dir).c_str());
-  if (o.client_priority > 0 || o.io_priority > 0)
-    std::printf("DIAGNOSIS RUN: client threads SCHED_FIFO %d, daemon I/O thread SCHED_FIFO %d in the latency runs "
-                "(0 = normal scheduling)\n",
-                o.client_priority, o.io_priority);
+  if (o.client_priority > 0)
+    std::printf("DIAGNOSIS RUN: client threads SCHED_FIFO %d\n", o.client_priority);
+  if (o.io_priority || o.cpu || o.io_cpu)
+    std::printf("daemon [realtime] set here:%s%s%s\n", o.io_priority ? fmt(" io_priority = %d", *o.io_priority).c_str() : "",
+                o.cpu ? fmt(" cpu = %d", *o.cpu).c_str() : "", o.io_cpu ? fmt(" io_cpu = %d", *o.io_cpu).c_str() : "");
   std::printf("CPU/RSS/jitter window %.0f s per run%s, latency %d x %.1f s per client count, warm-up %.1f s\n\n",
               o.seconds, o.seconds < 10 ? " (shorter than the 10 s of the SPEC method)" : "", o.reps,
               o.latency_seconds, o.warmup);

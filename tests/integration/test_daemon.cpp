@@ -172,6 +172,26 @@ TEST(Daemon, StalledClientIsToldWhatItMissedAndFastClientLosesNothing) {
   EXPECT_GE(s["dropped"].get<std::int64_t>(), reported);
 }
 
+TEST(Daemon, StatusReportsTheDaemonsShareOfTheLatency) {
+  TempDir d;
+  auto p = start(d);
+  TestClient c(p->socket_path());
+  c.send("{\"cmd\":\"watch\",\"format\":\"json\"}\n");
+  for (int i = 0; i < 200; ++i) ASSERT_TRUE(c.line_of("IMU")) << p->log();
+  TestClient st(p->socket_path());
+  st.send("{\"cmd\":\"status\"}\n");
+  const json lat = json::parse(*st.line_of("STATUS"))["latency_ns"];
+  const auto p50 = lat["p50"].get<std::int64_t>(), p99 = lat["p99"].get<std::int64_t>(),
+             max = lat["max"].get<std::int64_t>();
+  EXPECT_GT(p50, 0);
+  EXPECT_LE(p50, p99);
+  EXPECT_LE(p99, max + 64000);  // percentiles are bin upper edges (1 us, 64 us past 1 ms)
+  // The median of a sample's trip through the daemon is far below a period
+  // (5 ms at 200 Hz) even on a loaded machine: 100 ms means it is not
+  // measuring from the sample's own t_ns.
+  EXPECT_LT(p50, 100000000);
+}
+
 TEST(Daemon, MalformedUnknownAndOversizedInput) {
   TempDir d;
   auto p = start(d);
@@ -424,7 +444,12 @@ TEST(Daemon, MirrorBandwidthWritesAreAppliedOrReverted) {
   EXPECT_TRUE(eventually([&] { return p->log().find("rejected 'fast'") != std::string::npos; }));
   { std::ofstream(f) << "150\n"; }  // above Nyquist
   EXPECT_TRUE(eventually([&] { return p->log().find("rejected '150'") != std::string::npos; }));
-  EXPECT_EQ(slurp(f), "6.500000\n");
+  EXPECT_TRUE(eventually([&] { return slurp(f) == "6.500000\n"; }));
+  EXPECT_EQ(status_bw(), 6.5);
+  // Truncated and never written: given one poll to finish, then reverted.
+  { std::ofstream{f}; }
+  EXPECT_TRUE(eventually([&] { return p->log().find("rejected ''") != std::string::npos; }));
+  EXPECT_TRUE(eventually([&] { return slurp(f) == "6.500000\n"; }));
   EXPECT_EQ(status_bw(), 6.5);
 }
 

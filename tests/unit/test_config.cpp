@@ -54,6 +54,8 @@ accel_bandwidth = 20
 [realtime]
 priority = 80
 cpu = 1
+io_priority = 40
+io_cpu = 0
 [socket]
 path = "/tmp/x.sock"
 mode = 0o600
@@ -70,6 +72,9 @@ rate = 5
   EXPECT_EQ(c.fusion.gyro.by, imufuse::fusion::FilterTuning::By::ProcessNoise);
   EXPECT_EQ(c.fusion.accel.value, 20);
   EXPECT_EQ(c.realtime.priority, 80);
+  EXPECT_EQ(c.realtime.cpu, 1);
+  EXPECT_EQ(c.realtime.io_priority, 40);
+  EXPECT_EQ(c.realtime.io_cpu, 0);
   EXPECT_EQ(c.socket.mode, 0600u);
   auto p = to_pipeline_config(c);
   EXPECT_TRUE(p.lever_arm);
@@ -96,6 +101,16 @@ TEST(Config, RejectsBadValues) {
   EXPECT_NE(error_of("[acquisition]\nbackend = \"gpio\"\n"), "");  // hardware needs [[sensor]]
   EXPECT_NE(error_of("[realtime]\npriority = 1.5\n"), "");
   EXPECT_NE(error_of("[acquisition.gpio]\nscl = [1, 2]\nsda = [3, 4, 5]\n"), "");
+}
+
+TEST(Config, IoPriorityMustStayBelowTheAcquisitionThread) {
+  EXPECT_EQ(error_of("[realtime]\npriority = 50\nio_priority = 49\n"), "");
+  EXPECT_EQ(error_of("[realtime]\npriority = 50\nio_priority = 50\n").rfind(
+                "test.conf:3:15: realtime.io_priority: must be below realtime.priority (50)", 0),
+            0u);
+  // Normal scheduling for the cycle leaves no room below it.
+  EXPECT_NE(error_of("[realtime]\npriority = 0\nio_priority = 10\n"), "");
+  EXPECT_NE(error_of("[realtime]\nio_cpu = -2\n"), "");
 }
 
 TEST(Config, MissingNoiseDensityIsReported) {
