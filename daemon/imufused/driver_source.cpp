@@ -6,50 +6,36 @@
 #include <array>
 #include <atomic>
 #include <cerrno>
-#include <cinttypes>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "imufuse/drivers/bitbang_bus.hpp"
-#include "imufuse/drivers/bus_lane.hpp"
-#include "imufuse/drivers/gpiod_line_port.hpp"
-#include "imufuse/drivers/i2c_dev_bus.hpp"
-#include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
+#include "driver_source_impl.hpp"
 #include "imufuse/drivers/monotonic_clock.hpp"
-#include "imufuse/drivers/mpu_driver.hpp"
-#include "imufuse/drivers/mpu_lockstep_reader.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
-#include "imufuse/drivers/sim/sim_mpu.hpp"
-#include "imufuse/drivers/sim/sim_wire_port.hpp"
 
 namespace imufuse::daemon {
 namespace {
 
 namespace drv = imufuse::drivers;
 using config::Backend;
+using driver_source_detail::fail;
+using driver_source_detail::kMs;
+using driver_source_detail::model_hint;
+using driver_source_detail::num;
 
-constexpr std::uint64_t kMs = 1000000ULL;
 // Bring-up gives up on a sensor that neither runs nor has failed by then
 // (one whose configuration keeps reading back wrong).
 constexpr std::uint64_t kBringUpLimitNs = 3000 * kMs;
 // A data-ready wait is cut into slices this long so interrupt() is seen soon.
 constexpr std::uint64_t kIntSliceNs = 10 * kMs;
 
-[[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
-
 std::string hex2(unsigned v) {
   char b[8];
   std::snprintf(b, sizeof b, "0x%02X", v & 0xFFU);
-  return b;
-}
-
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
   return b;
 }
 
@@ -60,16 +46,6 @@ std::string model_name(drv::MpuModel m) {
     if (*p != '-') s += static_cast<char>(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
   }
   return s;
-}
-
-// The configured part, or for "auto" the one WHO_AM_I 0x68 is taken for: a
-// 6050, or a 9150 when its magnetometer is asked for. Other WHO_AM_I values
-// name their part whatever the hint.
-drv::MpuModel model_hint(const config::SensorConfig& s) {
-  if (s.model != "auto") {
-    if (const auto m = drv::parse_mpu_model(s.model.c_str())) return *m;
-  }
-  return s.magnetometer ? drv::MpuModel::mpu9150 : drv::MpuModel::mpu6050;
 }
 
 drv::GyroRange gyro_range(double dps) {
@@ -106,294 +82,59 @@ SensorInfo info_for(const config::SensorConfig& s, drv::MpuModel model, const st
   return info;
 }
 
-// One bus of the ParallelBus for a driver's bring-up, remembering how its
-// last transfer failed so a sensor that does not come up can say why.
-class Lane final : public drv::RegisterBus {
- public:
-  Lane(drv::ParallelBus& bus, std::size_t index) : lane_(bus, index) {}
-  drv::Transfer write_register(std::uint8_t address, std::uint8_t reg, std::uint8_t value) override {
-    return note(lane_.write_register(address, reg, value));
-  }
-  drv::Transfer read_registers(std::uint8_t address, std::uint8_t reg, std::span<std::uint8_t> out) override {
-    return note(lane_.read_registers(address, reg, out));
-  }
-  drv::BusStatus last_failure() const { return last_failure_; }
-
- private:
-  drv::Transfer note(drv::Transfer t) {
-    if (!t.ok()) last_failure_ = t.status;
-    return t;
-  }
-  drv::BusLane lane_;
-  drv::BusStatus last_failure_ = drv::BusStatus::ok;
-};
-
-// Several simulated parts on one simulated bus (0x68 and 0x69), told apart
-// by their addresses as on a real bus. The wire-level faults of the bus
-// itself (bus_busy, stretch_ns) are those of the first part.
-class SimBusDevices final : public drv::sim::SimI2cDevice {
- public:
-  void add(drv::sim::SimI2cDevice* d) {
-    if (n_ < devices_.size()) devices_[n_++] = d;
-  }
-  bool select(std::uint8_t address, bool read) override {
-    current_ = nullptr;
-    for (std::size_t i = 0; i < n_; ++i) {
-      if (devices_[i]->select(address, read) && !current_) current_ = devices_[i];
-    }
-    return current_ != nullptr;
-  }
-  bool write(std::uint8_t byte) override { return current_ && current_->write(byte); }
-  std::uint8_t read() override { return current_ ? current_->read() : 0xFF; }
-  void stop() override {
-    for (std::size_t i = 0; i < n_; ++i) devices_[i]->stop();
-    current_ = nullptr;
-  }
-  drv::sim::SimFaults& faults() override { return devices_[0]->faults(); }
-
- private:
-  std::array<drv::sim::SimI2cDevice*, fusion::kMaxSensors> devices_{};
-  std::size_t n_ = 0;
-  drv::sim::SimI2cDevice* current_ = nullptr;
-};
-
-// Sensors at one address, at most one per bus: read in lockstep.
-struct Group {
-  std::uint8_t address = 0;
-  std::array<drv::MpuDriver*, drv::kMaxBuses> drivers{};
-  std::unique_ptr<drv::MpuLockstepReader> reader;
-  std::array<drv::MpuSample, drv::kMaxBuses> samples{};
-};
-
-struct Sensor {
-  std::size_t bus = 0;
-  std::size_t group = 0;
-  Lane* lane = nullptr;
-  std::unique_ptr<drv::MpuDriver> driver;
-  std::uint64_t due = 0;
-  bool was_running = false;
-  // Published after every cycle for the I/O thread.
-  std::array<std::atomic<std::uint64_t>, 5> counters{};
-};
-
 }  // namespace
 
-struct DriverSource::Impl {
-  explicit Impl(const config::DaemonConfig& c, const SimWireOptions& o) : cfg(c), sim(o) {}
+namespace driver_source_detail {
 
-  config::DaemonConfig cfg;
-  SimWireOptions sim;
+[[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
 
-  // Backends. Declared before the drivers that refer to them, so they are
-  // destroyed after them.
-  std::unique_ptr<drv::GpiodLinePort> gpio_port;
-  std::unique_ptr<drv::BitBangBus<drv::GpiodLinePort>> gpio_bus;
-  std::vector<std::unique_ptr<drv::I2cDevBus>> adapters;
-  std::unique_ptr<drv::I2cDevParallelBus> i2c_bus;
-  std::vector<std::unique_ptr<drv::sim::SimMpu>> sim_mpus;  // per sensor
-  std::vector<std::unique_ptr<SimBusDevices>> sim_shared;
-  std::unique_ptr<drv::sim::SimWirePort> wire_port;
-  std::unique_ptr<drv::BitBangBus<drv::sim::SimWirePort>> wire_bus;
-  drv::ParallelBus* bus = nullptr;
-  std::vector<std::string> bus_names;
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 
-  std::array<std::unique_ptr<Lane>, drv::kMaxBuses> lanes{};
-  std::vector<std::unique_ptr<Sensor>> sensors;
-  std::vector<Group> groups;
-  std::vector<SensorInfo> info;
-
-  // Cycle state: fixed sizes, nothing allocated after start().
-  bool started = false;
-  bool use_int = false;
-  std::uint64_t period_ns = 5 * kMs;
-  std::array<std::uint64_t, fusion::kMaxSensors> int_stamps{};
-  std::array<std::uint64_t, fusion::kMaxSensors> int_latest{};
-  std::size_t step_next = 0;  // round robin over the sensors being re-initialised
-  std::uint64_t skew_ns = 0;
-  std::atomic<bool> interrupted{false};
-  // sim-wire: config faults (Dead -> NACK, Stuck -> frozen data) and when they start.
-  std::vector<fusion::Fault> wire_faults;
-  std::vector<bool> wire_fault_done;
-  std::uint64_t t0_ns = 0;
-
-  // --- time -------------------------------------------------------------
-  // sim-wire: the virtual clock is brought up to real time before bus work...
-  void catch_up_virtual() {
-    if (!wire_port) return;
-    const std::uint64_t real = drv::monotonic_ns();
-    if (wire_port->now_ns() < real) wire_port->wait_until_ns(real);
+// The configured part, or for "auto" the one WHO_AM_I 0x68 is taken for: a
+// 6050, or a 9150 when its magnetometer is asked for. Other WHO_AM_I values
+// name their part whatever the hint.
+drv::MpuModel model_hint(const config::SensorConfig& s) {
+  if (s.model != "auto") {
+    if (const auto m = drv::parse_mpu_model(s.model.c_str())) return *m;
   }
-  // ...and real time is let catch up with the bus time it took.
-  void settle_virtual() const {
-    if (!wire_port) return;
-    const std::uint64_t v = wire_port->now_ns();
-    if (v > drv::monotonic_ns()) sleep_until_real(v);
-  }
-  std::uint64_t now() {
-    catch_up_virtual();
-    return wire_port ? wire_port->now_ns() : drv::monotonic_ns();
-  }
-  void sleep_until(std::uint64_t t) {
-    sleep_until_real(t);
-    catch_up_virtual();
-  }
+  return s.magnetometer ? drv::MpuModel::mpu9150 : drv::MpuModel::mpu6050;
+}
 
-  // --- start-up ---------------------------------------------------------
-  std::size_t open_backend();
-  std::size_t open_gpio();
-  std::size_t open_i2cdev();
-  std::size_t open_sim_wire();
-  void build_drivers();
-  void bring_up();
-  void check_sensors();
-  void publish_counters();
-  std::string sensor_label(std::size_t i) const;
+}  // namespace driver_source_detail
 
-  // --- cycle ------------------------------------------------------------
-  std::uint64_t wait_data_ready(std::uint32_t needed);
-  void apply_wire_faults(std::uint64_t now_ns);
-};
+// sim-wire: the virtual clock is brought up to real time before bus work...
+void DriverSource::Impl::catch_up_virtual() {
+  if (!wire_port) return;
+  const std::uint64_t real = drv::monotonic_ns();
+  if (wire_port->now_ns() < real) wire_port->wait_until_ns(real);
+}
+
+// ...and real time is let catch up with the bus time it took.
+void DriverSource::Impl::settle_virtual() const {
+  if (!wire_port) return;
+  const std::uint64_t v = wire_port->now_ns();
+  if (v > drv::monotonic_ns()) sleep_until_real(v);
+}
+
+std::uint64_t DriverSource::Impl::now() {
+  catch_up_virtual();
+  return wire_port ? wire_port->now_ns() : drv::monotonic_ns();
+}
+
+void DriverSource::Impl::sleep_until(std::uint64_t t) {
+  sleep_until_real(t);
+  catch_up_virtual();
+}
 
 std::string DriverSource::Impl::sensor_label(std::size_t i) const {
   const auto& s = cfg.sensors[i];
   std::string bus = "bus " + std::to_string(s.bus);
   if (static_cast<std::size_t>(s.bus) < bus_names.size()) bus += " = " + bus_names[static_cast<std::size_t>(s.bus)];
   return "sensor[" + std::to_string(i) + "] (" + bus + ", address " + hex2(s.address) + ")";
-}
-
-std::size_t DriverSource::Impl::open_gpio() {
-  const auto& g = cfg.gpio;
-  if (g.sda.empty()) fail("acquisition.gpio.sda: no SDA lines given (one per bus)");
-  if (g.sda.size() > drv::kMaxBuses) fail("acquisition.gpio.sda: " + std::to_string(g.sda.size()) + " lines, at most 8 buses");
-  if (g.scl.size() != 1 && g.scl.size() != g.sda.size())
-    fail("acquisition.gpio.scl: give one shared SCL line or one per SDA line (" + std::to_string(g.sda.size()) + ")");
-  if (g.clock_hz > 400000) fail("acquisition.gpio.clock_hz: " + num(g.clock_hz) + " Hz is above I2C Fast mode (400000)");
-  if (use_int && g.int_lines.size() != cfg.sensors.size())
-    fail("acquisition.gpio.int: data_ready = \"int\" needs one INT line per sensor (" + std::to_string(cfg.sensors.size()) +
-         " sensors, " + std::to_string(g.int_lines.size()) + " lines)");
-  drv::GpiodPortConfig pc;
-  pc.chip = g.chip;
-  pc.scl = g.scl;
-  pc.sda = g.sda;
-  if (use_int) pc.data_ready = g.int_lines;
-  pc.pull_up = g.bias_pull_up;
-  pc.consumer = "imufused";
-  gpio_port = std::make_unique<drv::GpiodLinePort>();
-  if (const auto r = gpio_port->open(pc); !r) {
-    std::string key = "acquisition.gpio";
-    switch (r.error) {
-      case drv::GpiodError::chip_not_found:
-      case drv::GpiodError::permission: key += ".chip"; break;
-      case drv::GpiodError::invalid_line:
-      case drv::GpiodError::line_busy: {
-        // The port names the line ("gpiochip0 line 3 ..."); name the key it came from.
-        const auto at = r.message.find("line ");
-        if (at != std::string::npos) {
-          const unsigned long off = std::strtoul(r.message.c_str() + at + 5, nullptr, 10);
-          auto has = [off](const std::vector<unsigned>& v) { return std::find(v.begin(), v.end(), off) != v.end(); };
-          if (has(g.scl)) key += ".scl";
-          else if (has(g.sda)) key += ".sda";
-          else if (has(pc.data_ready)) key += ".int";
-        }
-        break;
-      }
-      case drv::GpiodError::request_failed:
-        if (g.bias_pull_up) key += ".bias_pull_up";
-        break;
-      default: break;
-    }
-    fail(key + ": " + r.message);
-  }
-  const auto timing = drv::BitBangTiming::for_rate(static_cast<std::uint32_t>(g.clock_hz));
-  gpio_bus = std::make_unique<drv::BitBangBus<drv::GpiodLinePort>>(*gpio_port, timing);
-  bus = gpio_bus.get();
-  for (std::size_t b = 0; b < g.sda.size(); ++b) {
-    bus_names.push_back(g.chip + ":sda=" + std::to_string(g.sda[b]) + ",scl=" +
-                        std::to_string(g.scl[g.scl.size() == 1 ? 0 : b]));
-  }
-  return g.sda.size();
-}
-
-std::size_t DriverSource::Impl::open_i2cdev() {
-  if (use_int) fail("acquisition.data_ready: \"int\" is not available with the i2cdev backend (no INT lines); use \"timer\"");
-  const auto& list = cfg.i2c_buses;
-  if (list.empty()) fail("acquisition.i2cdev.buses: no adapters given (e.g. [\"/dev/i2c-1\"])");
-  if (list.size() > drv::kMaxBuses) fail("acquisition.i2cdev.buses: " + std::to_string(list.size()) + " adapters, at most 8");
-  std::vector<drv::I2cDevBus*> ptrs;
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string key = "acquisition.i2cdev.buses[" + std::to_string(i) + "]: ";
-    const std::string& path = list[i];
-    auto a = std::make_unique<drv::I2cDevBus>();
-    if (const int rc = a->open(path); rc < 0) {
-      const int err = -rc;
-      if (err == ENOENT) fail(key + path + " not found (is i2c-dev loaded? modprobe i2c-dev)");
-      if (err == EACCES || err == EPERM) fail(key + "permission denied opening " + path + " (add the user to group i2c)");
-      if (err == EOPNOTSUPP) fail(key + path + ": adapter supports neither I2C_RDWR nor SMBus I2C-block reads");
-      if (err == ENOTTY) fail(key + path + " is not an I2C adapter (I2C_FUNCS: " + std::strerror(err) + ")");
-      fail(key + "cannot open " + path + ": " + std::strerror(err));
-    }
-    bus_names.push_back(path);
-    ptrs.push_back(a.get());
-    adapters.push_back(std::move(a));
-  }
-  i2c_bus = std::make_unique<drv::I2cDevParallelBus>(ptrs);
-  bus = i2c_bus.get();
-  return list.size();
-}
-
-std::size_t DriverSource::Impl::open_sim_wire() {
-  if (use_int) fail("acquisition.data_ready: \"int\" is not available with the sim-wire backend (no INT lines); use \"timer\"");
-  std::size_t n = 0;
-  for (const auto& s : cfg.sensors) n = std::max(n, static_cast<std::size_t>(s.bus) + 1);
-  std::array<SimBusDevices*, drv::kMaxBuses> shared{};
-  std::array<drv::sim::SimI2cDevice*, drv::kMaxBuses> devices{};
-  for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
-    const auto& s = cfg.sensors[i];
-    const auto seed = static_cast<std::uint32_t>(cfg.sim.seed + i);  // distinct noise: equal sensors would look stuck
-    sim_mpus.push_back(std::make_unique<drv::sim::SimMpu>(model_hint(s), static_cast<std::uint8_t>(s.address), seed));
-    const auto b = static_cast<std::size_t>(s.bus);
-    if (sim.empty_buses >> b & 1U) continue;
-    if (!devices[b]) {
-      devices[b] = sim_mpus.back().get();
-      continue;
-    }
-    if (!shared[b]) {
-      sim_shared.push_back(std::make_unique<SimBusDevices>());
-      shared[b] = sim_shared.back().get();
-      shared[b]->add(devices[b]);
-      devices[b] = shared[b];
-    }
-    shared[b]->add(sim_mpus.back().get());
-  }
-  wire_port = std::make_unique<drv::sim::SimWirePort>(std::span(devices.data(), n), sim.shared_scl);
-  wire_bus = std::make_unique<drv::BitBangBus<drv::sim::SimWirePort>>(
-      *wire_port, drv::BitBangTiming::for_rate(static_cast<std::uint32_t>(sim.clock_hz)));
-  bus = wire_bus.get();
-  for (std::size_t b = 0; b < n; ++b) bus_names.push_back("sim-wire" + std::to_string(b));
-  catch_up_virtual();  // virtual time starts at CLOCK_MONOTONIC now
-
-  for (const auto& f : cfg.sim.faults) {
-    if (f.sensor < 0 || static_cast<std::size_t>(f.sensor) >= cfg.sensors.size())
-      fail("acquisition.sim.faults: sensor " + std::to_string(f.sensor) + " does not exist");
-    if (f.kind != fusion::Fault::Kind::Dead && f.kind != fusion::Fault::Kind::Stuck)
-      fail("acquisition.sim.faults: bias and noise faults need the sim backend; sim-wire has dead and stuck");
-    wire_faults.push_back(f);
-  }
-  wire_fault_done.assign(wire_faults.size(), false);
-  if (sim.before_bring_up) {
-    for (std::size_t i = 0; i < sim_mpus.size(); ++i) sim.before_bring_up(*sim_mpus[i], static_cast<int>(i));
-  }
-  return n;
-}
-
-std::size_t DriverSource::Impl::open_backend() {
-  switch (cfg.backend) {
-    case Backend::Gpio: return open_gpio();
-    case Backend::I2cDev: return open_i2cdev();
-    case Backend::SimWire: return open_sim_wire();
-    case Backend::Sim: break;
-  }
-  fail(std::string("acquisition.backend: '") + config::backend_name(cfg.backend) + "' is not a driver backend");
 }
 
 void DriverSource::Impl::build_drivers() {
@@ -661,7 +402,7 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   std::uint64_t lo = ~0ULL, hi = 0;
   bool any = false;
   for (int i = 0; i < n; ++i) {
-    const Sensor& s = *m.sensors[static_cast<std::size_t>(i)];
+    const Impl::Sensor& s = *m.sensors[static_cast<std::size_t>(i)];
     const drv::MpuSample& ms = m.groups[s.group].samples[s.bus];
     fusion::SensorSample& o = out.sensor[static_cast<std::size_t>(i)];
     if (ms.status != drv::BusStatus::inactive) {
@@ -698,7 +439,7 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     }
   }
   for (int k = 0; k < n; ++k) {
-    Sensor& s = *m.sensors[(m.step_next + static_cast<std::size_t>(k)) % static_cast<std::size_t>(n)];
+    Impl::Sensor& s = *m.sensors[(m.step_next + static_cast<std::size_t>(k)) % static_cast<std::size_t>(n)];
     if (s.driver->running() || s.due > t) continue;
     s.due = s.driver->step(t);
     if (s.driver->running()) s.was_running = true;
@@ -740,7 +481,7 @@ const drivers::MpuDriver* DriverSource::driver(int sensor) const {
 const drivers::MpuSample* DriverSource::last_sample(int sensor) const {
   const Impl& m = *impl_;
   if (sensor < 0 || static_cast<std::size_t>(sensor) >= m.sensors.size()) return nullptr;
-  const Sensor& s = *m.sensors[static_cast<std::size_t>(sensor)];
+  const Impl::Sensor& s = *m.sensors[static_cast<std::size_t>(sensor)];
   return &m.groups[s.group].samples[s.bus];
 }
 

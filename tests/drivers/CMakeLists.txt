@@ -7,13 +7,14 @@ add_executable(imufuse_driver_tests ${IMUFUSE_DRIVER_TESTS})
 target_link_libraries(imufuse_driver_tests PRIVATE imufuse_drivers GTest::gtest_main)
 # test_driver_source.cpp: the daemon's hardware-backed acquisition source on
 # sim-wire. It comes from imufused_core when the daemon defines that target,
-# else its one source file is built in here with the config it needs. The
+# else its two source files are built in here with the config it needs. The
 # unit tests' counting operator new proves the read cycle does not allocate.
 if(EXISTS ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_source.cpp)
   if(TARGET imufused_core)
     target_link_libraries(imufuse_driver_tests PRIVATE imufused_core)
   else()
-    target_sources(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_source.cpp)
+    target_sources(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_source.cpp
+                   ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_buses.cpp)
     target_link_libraries(imufuse_driver_tests PRIVATE imufuse_config)
   endif()
   target_include_directories(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/imufused
