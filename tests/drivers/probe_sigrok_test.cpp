@@ -25,15 +25,39 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
+// A file the test writes under ::testing::TempDir(), named per process (ctest
+// runs these tests in parallel processes). Removed when the test ends, unless
+// it failed: then it is kept, and its path printed, to be looked at.
+class ScratchFile {
+ public:
+  ScratchFile(const std::string& stem, const std::string& extension)
+      : path_(::testing::TempDir() + stem + "_" + std::to_string(getpid()) + extension) {}
+  ~ScratchFile() {
+    if (::testing::Test::HasFailure()) {
+      std::printf("kept %s\n", path_.c_str());
+    } else {
+      std::remove(path_.c_str());
+    }
+  }
+  ScratchFile(const ScratchFile&) = delete;
+  ScratchFile& operator=(const ScratchFile&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
 Ran run(const std::string& cmd) {
-  // ctest runs these tests in parallel processes: one set of files per process.
-  const std::string stem = ::testing::TempDir() + "/probe_" + std::to_string(getpid());
+  // Only the capture: what it held is in the result, so it goes either way.
+  const std::string stem = ::testing::TempDir() + "probe_" + std::to_string(getpid());
   const std::string out = stem + ".out", err = stem + ".err";
   const int rc = std::system((cmd + " >" + out + " 2>" + err).c_str());
   Ran r;
   r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   r.out = slurp(out);
   r.err = slurp(err);
+  std::remove(out.c_str());
+  std::remove(err.c_str());
   return r;
 }
 
@@ -99,7 +123,8 @@ TEST(ProbeSigrok, SimWireTraceDecodesAsFourLockstepSampleReads) {
   // Not finding the decoder is a failure, never a skip: the check is the point.
   ASSERT_EQ(std::system("command -v sigrok-cli >/dev/null 2>&1"), 0)
       << "sigrok-cli is not installed (packaging/install-deps.sh installs it)";
-  const std::string vcd = ::testing::TempDir() + "/probe_trace_" + std::to_string(getpid()) + ".vcd";
+  const ScratchFile trace("probe_trace", ".vcd");
+  const std::string& vcd = trace.path();
   const Ran p = run(probe("--backend sim-wire --samples 5 --trace-vcd " + vcd));
   ASSERT_EQ(p.status, 0) << p.err;
   // compress shortens the idle stretches (the 100 ms reset wait, the 5 ms

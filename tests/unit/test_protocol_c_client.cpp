@@ -10,9 +10,8 @@
 #include <sstream>
 #include <string>
 
-#include <unistd.h>
-
 #include "protocol_codec.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -61,8 +60,8 @@ TEST(ProtocolCClient, HeaderBuildsAsC99AndReadsFrames) {
     GTEST_SKIP() << "source tree not found from " << source;
   if (std::system("cc --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "no C compiler (cc)";
 
-  const fs::path dir = fs::path(testing::TempDir()) / ("imufuse_c_client_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const imufuse::test::TempDir scratch;  // the compiler's log is in the failure message
+  const fs::path& dir = scratch.dir();
   std::ofstream(dir / "client.c") << kClient;
 
   imufuse::fusion::FusedSample s;
@@ -94,5 +93,4 @@ TEST(ProtocolCClient, HeaderBuildsAsC99AndReadsFrames) {
             "41 123456789012 0.10000000000000001 9.8066499999999994 15\n"
             "42 123456789012 0.10000000000000001 9.8066499999999994 15\n"
             "error frame CRC mismatch\n");
-  fs::remove_all(dir);
 }
