@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 #include <toml++/toml.h>
+#include <unistd.h>
 
 #include "imufuse/fusion/array_simulator.hpp"
 
@@ -298,12 +299,18 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
   if (const toml::table* t = top.table("realtime")) {
     Section s(*t, "realtime.", file);
     s.number("priority", c.realtime.priority, 0, 99);
-    s.number("cpu", c.realtime.cpu, -1, 1023);
     s.boolean("lock_memory", c.realtime.lock_memory);
-    s.number("io_priority", c.realtime.io_priority, 0, 98);
-    s.number("io_cpu", c.realtime.io_cpu, -1, 1023);
+    auto optional_int = [&](const char* key, std::optional<int>& out, int lo, int hi) {
+      if (!s.has(key)) return;
+      int v = 0;
+      s.number(key, v, lo, hi);
+      out = v;
+    };
+    optional_int("cpu", c.realtime.cpu, -1, 1023);
+    optional_int("io_priority", c.realtime.io_priority, 0, 98);
+    optional_int("io_cpu", c.realtime.io_cpu, -1, 1023);
     // The I/O thread must never preempt the cycle it serves.
-    if (c.realtime.io_priority > 0 && c.realtime.io_priority >= std::max(c.realtime.priority, 1))
+    if (c.realtime.io_priority.value_or(0) > 0 && *c.realtime.io_priority >= std::max(c.realtime.priority, 1))
       s.fail("io_priority", "must be below realtime.priority (" + std::to_string(c.realtime.priority) +
                                 "), so the I/O thread never preempts the acquisition thread");
     s.finish();
@@ -351,6 +358,19 @@ const char* backend_name(Backend b) {
     case Backend::SimWire: return "sim-wire";
   }
   return "?";
+}
+
+int RealtimeConfig::acquisition_cpu() const {
+  if (cpu) return *cpu;
+  const long n = sysconf(_SC_NPROCESSORS_ONLN);
+  return n > 0 ? static_cast<int>(n - 1) : -1;  // CPU 0 takes most of the housekeeping
+}
+
+int RealtimeConfig::io_thread_cpu() const { return io_cpu ? *io_cpu : acquisition_cpu(); }
+
+int RealtimeConfig::io_thread_priority() const {
+  if (io_priority) return *io_priority;
+  return priority > 10 ? priority - 10 : 0;
 }
 
 DaemonConfig parse_config(const std::string& text, const std::string& name) {

@@ -73,12 +73,20 @@ struct FusionConfig {
   double angular_accel_cutoff_hz = 20;
 };
 
+// Unset optionals are the automatic defaults. Both threads share one CPU by
+// default: the hand-off of every sample is then a wake-up on the same CPU,
+// not a cross-CPU interrupt, which is most of the daemon's own latency tail
+// and of its CPU time on a virtual machine (docs/benchmarks.md).
 struct RealtimeConfig {
   int priority = 50;               // SCHED_FIFO priority, 0 = normal scheduling
-  int cpu = -1;                    // -1 = no affinity
+  std::optional<int> cpu;          // unset: the last online CPU; -1: no affinity
   bool lock_memory = true;
-  int io_priority = 0;             // SCHED_FIFO for the I/O thread, below `priority`; 0 = normal
-  int io_cpu = -1;                 // pin the I/O thread; -1 = no affinity
+  std::optional<int> io_priority;  // unset: priority - 10 (normal when that is < 1); 0: normal
+  std::optional<int> io_cpu;       // unset: the acquisition thread's CPU; -1: no affinity
+
+  int acquisition_cpu() const;     // what to pin to, -1 for nothing
+  int io_thread_cpu() const;
+  int io_thread_priority() const;  // 0 = normal scheduling
 };
 
 struct SocketConfig {

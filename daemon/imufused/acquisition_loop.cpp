@@ -89,7 +89,7 @@ void AcquisitionLoop::stop() {
 
 void AcquisitionLoop::setup_thread() {
   pthread_setname_np(pthread_self(), "imufused-rt");
-  pin_current_thread(rt_.cpu, "realtime.cpu", "acquisition");
+  pin_current_thread(rt_.acquisition_cpu(), "realtime.cpu", "acquisition");
   fifo_ = make_current_thread_fifo(rt_.priority, "realtime.priority", "acquisition");
   // Normal threads get 50 us of timer slack; a sample clock wants none.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);

@@ -85,23 +85,21 @@ void Daemon::wake(void* self) {
 }
 
 void Daemon::arm_wakeup() {
-  // Wait for readability, never read: Asio's epoll is edge-triggered and
-  // every write to the eventfd is a new edge, so the counter can keep
-  // counting (2^64 writes is long past the end of time) and one system call
-  // per sample is saved. A sample pushed before the wait is armed raised its
-  // edge too early to be seen, so drain once more after arming.
-  event_.async_wait(asio::posix::stream_descriptor::wait_read, [this](boost::system::error_code ec) {
+  // The counter must be read: Asio re-arms a wait with EPOLL_CTL_MOD, which
+  // reports a still-readable eventfd at once, so waiting without reading
+  // spins (measured: a whole core).
+  event_.async_read_some(asio::buffer(&event_buf_, sizeof event_buf_), [this](boost::system::error_code ec, std::size_t) {
     if (ec == asio::error::operation_aborted) return;
+    drain();
     arm_wakeup();
   });
-  drain();
 }
 
 void Daemon::setup_io_thread() {
-  pin_current_thread(config_.realtime.io_cpu, "realtime.io_cpu", "I/O");
+  pin_current_thread(config_.realtime.io_thread_cpu(), "realtime.io_cpu", "I/O");
   // SCHED_FIFO keeps the clients this thread wakes from preempting it half
   // way through a fan-out of one sample.
-  make_current_thread_fifo(config_.realtime.io_priority, "realtime.io_priority", "I/O");
+  make_current_thread_fifo(config_.realtime.io_thread_priority(), "realtime.io_priority", "I/O");
 }
 
 void Daemon::drain() {
@@ -319,10 +317,12 @@ int Daemon::run() {
   loop_->start();
   setup_io_thread();  // after the acquisition thread exists, so it inherits none of this
   arm_wakeup();
-  log_info("imufused %s: %s backend, %zu sensors, %g Hz, socket %s%s%s; SCHED_FIFO %s", IMUFUSE_VERSION,
-           source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
-           mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "",
-           config_.realtime.priority > 0 ? "requested" : "off");
+  const config::RealtimeConfig& rt = config_.realtime;
+  log_info("imufused %s: %s backend, %zu sensors, %g Hz, socket %s%s%s; acquisition thread CPU %d, SCHED_FIFO %d; "
+           "I/O thread CPU %d, SCHED_FIFO %d (CPU -1: any; SCHED_FIFO 0: normal scheduling)",
+           IMUFUSE_VERSION, source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
+           mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", rt.acquisition_cpu(), rt.priority,
+           rt.io_thread_cpu(), rt.io_thread_priority());
   on_tick();
   io_.run();
   return 0;

@@ -66,6 +66,7 @@ class Daemon final : public SessionHost {
   Notifier notifier_;
   int event_fd_ = -1;
   boost::asio::posix::stream_descriptor event_;
+  std::uint64_t event_buf_ = 0;
   boost::asio::signal_set signals_;
   boost::asio::steady_timer tick_;
   OutputSample latest_{};

@@ -1,4 +1,5 @@
 find_package(benchmark REQUIRED)
+find_package(nlohmann_json REQUIRED)
 # One benchmark program per bench_<name>.cpp.
 file(GLOB IMUFUSE_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${IMUFUSE_BENCHES})
@@ -13,7 +14,7 @@ file(GLOB IMUFUSE_REPORTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/report_*
 foreach(src ${IMUFUSE_REPORTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE imufuse_test_support)
+  target_link_libraries(${name} PRIVATE imufuse_test_support nlohmann_json::nlohmann_json)
   imufuse_warnings(${name})
 endforeach()
 

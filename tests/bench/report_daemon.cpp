@@ -37,6 +37,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -60,6 +61,7 @@ using Clock = std::chrono::steady_clock;
 using imufuse::test::DaemonProcess;
 using imufuse::test::TempDir;
 using imufuse::test::TestClient;
+using json = nlohmann::json;
 
 constexpr double kCpuTargetPct = 3.0;          // SPEC §8, 200 Hz, 4 clients
 constexpr double kRssTargetBytes = 20e6;       // SPEC §8: 20 MB (10^6 bytes)
@@ -143,14 +145,6 @@ Spread spread(const std::vector<double>& v) {
   return s;
 }
 
-// The number after "key": in a JSON text (searching from `from`), or NaN.
-double json_number(const std::string& text, const std::string& key, std::size_t from = 0) {
-  const std::string tag = "\"" + key + "\":";
-  const std::size_t at = text.find(tag, from);
-  if (at == std::string::npos) return std::nan("");
-  return std::strtod(text.c_str() + at + tag.size(), nullptr);
-}
-
 // ---------------------------------------------------------------- /proc
 
 // Fields of /proc/PID[/task/TID]/stat after "(comm)": element k is field k + 3.
@@ -174,6 +168,7 @@ struct ThreadSnap {
   std::string comm;
   long long ticks = 0;
   long long run_ns = 0;  // schedstat: time on a CPU, ns
+  long long slices = 0;  // schedstat: times it was put on a CPU (wake-ups and preemptions back)
   int rt_priority = 0;
   int policy = 0;        // 0 SCHED_OTHER, 1 SCHED_FIFO, 2 SCHED_RR
 };
@@ -199,7 +194,9 @@ CpuSnap cpu_snap(pid_t pid) {
       t.rt_priority = std::atoi(f[37].c_str());  // field 40
       t.policy = std::atoi(f[38].c_str());       // field 41
     }
-    t.run_ns = std::atoll(slurp(e.path().string() + "/schedstat").c_str());
+    std::istringstream sched(slurp(e.path().string() + "/schedstat"));
+    long long wait_ns = 0;
+    sched >> t.run_ns >> wait_ns >> t.slices;
     c.threads[tid] = t;
   }
   c.wall = Clock::now();
@@ -209,7 +206,10 @@ CpuSnap cpu_snap(pid_t pid) {
 struct CpuUse {
   double pct = std::nan("");        // utime+stime, % of one core
   double sched_pct = std::nan("");  // the same from schedstat (ns resolution)
-  std::string per_thread;           // "imufused-rt 0.8 %, imufused 1.1 %"
+  // "imufused-rt 0.8 % 200/s, imufused 1.1 % 210/s": CPU and times on a CPU
+  // per second. The second is a count of work, not a time, so it does not
+  // swing with the host's load the way the CPU time of a guest does.
+  std::string per_thread;
 };
 
 CpuUse cpu_between(const CpuSnap& a, const CpuSnap& b) {
@@ -221,10 +221,11 @@ CpuUse cpu_between(const CpuSnap& a, const CpuSnap& b) {
   for (const auto& [tid, t] : b.threads) {
     auto it = a.threads.find(tid);
     const long long dr = t.run_ns - (it == a.threads.end() ? 0 : it->second.run_ns);
+    const long long ds = t.slices - (it == a.threads.end() ? 0 : it->second.slices);
     run += dr;
     const double pct = 100.0 * static_cast<double>(dr) * 1e-9 / wall;
     if (!u.per_thread.empty()) u.per_thread += ", ";
-    u.per_thread += fmt("%s %.2f %%", t.comm.c_str(), pct);
+    u.per_thread += fmt("%s %.2f %% %.0f/s", t.comm.c_str(), pct, static_cast<double>(ds) / wall);
   }
   u.sched_pct = 100.0 * static_cast<double>(run) * 1e-9 / wall;
   return u;
@@ -347,6 +348,9 @@ class Daemon {
 struct Status {
   std::string text;
   double jitter_p50 = std::nan(""), jitter_p99 = std::nan(""), jitter_max = std::nan("");  // ns
+  // The daemon's own share of the latency (t_ns to written to the clients),
+  // over its whole life; NaN from a daemon that does not report it.
+  double latency_p50 = std::nan(""), latency_p99 = std::nan(""), latency_max = std::nan("");  // ns
   double overruns = std::nan(""), dropped = std::nan(""), rate = std::nan(""), samples = std::nan("");
 };
 
@@ -357,16 +361,26 @@ Status query_status(const std::string& socket) {
   if (!line) throw std::runtime_error("no STATUS reply from imufused");
   Status s;
   s.text = *line;
-  const std::size_t j = line->find("\"jitter_ns\"");
-  if (j != std::string::npos) {
-    s.jitter_p50 = json_number(*line, "p50", j);
-    s.jitter_p99 = json_number(*line, "p99", j);
-    s.jitter_max = json_number(*line, "max", j);
+  const json j = json::parse(*line, nullptr, false);
+  if (j.is_discarded()) throw std::runtime_error("imufused sent a STATUS that is not JSON: " + *line);
+  auto number = [&](const json& obj, const char* key) {
+    const auto it = obj.find(key);
+    return it != obj.end() && it->is_number() ? it->get<double>() : std::nan("");
+  };
+  if (auto it = j.find("jitter_ns"); it != j.end()) {
+    s.jitter_p50 = number(*it, "p50");
+    s.jitter_p99 = number(*it, "p99");
+    s.jitter_max = number(*it, "max");
   }
-  s.overruns = json_number(*line, "overruns");
-  s.dropped = json_number(*line, "dropped");
-  s.rate = json_number(*line, "rate");
-  s.samples = json_number(*line, "samples");
+  if (auto it = j.find("latency_ns"); it != j.end()) {
+    s.latency_p50 = number(*it, "p50");
+    s.latency_p99 = number(*it, "p99");
+    s.latency_max = number(*it, "max");
+  }
+  s.overruns = number(j, "overruns");
+  s.dropped = number(j, "dropped");
+  s.rate = number(j, "rate");
+  s.samples = number(j, "samples");
   return s;
 }
 
@@ -569,6 +583,7 @@ struct LatencyRun {
   double p50_us = 0, p99_us = 0, max_us = 0;
   std::uint64_t dropped = 0;
   double overruns = 0;
+  double daemon_p50_us = 0, daemon_p99_us = 0;  // the daemon's share, from its STATUS
   CpuUse cpu;
 };
 
@@ -600,6 +615,8 @@ LatencyRun latency_run(const Options& o, const TempDir& dir, int n_clients) {
   r.max_us = 1e-3 * static_cast<double>(lat.back());
   r.dropped = clients.dropped();
   r.overruns = st.overruns;
+  r.daemon_p50_us = 1e-3 * st.latency_p50;
+  r.daemon_p99_us = 1e-3 * st.latency_p99;
   r.cpu = cpu_between(a, b);
   return r;
 }
@@ -762,9 +779,11 @@ int main(int argc, char** argv) {
       for (int rep = 1; rep <= o.reps && o.only != "load"; ++rep) {
         LatencyRun r = latency_run(o, dir, n);
         std::printf("[latency] 1 kHz, %2d clients, run %d/%d: p50 %.0f us, p99 %.0f us, max %.0f us over %zu samples "
-                    "(of %.0f expected), %llu dropped, %.0f overruns; daemon CPU %.1f %% (%s)\n",
+                    "(of %.0f expected), %llu dropped, %.0f overruns; of it in the daemon p50 %.0f, p99 %.0f us; "
+                    "daemon CPU %.1f %% (%s)\n",
                     n, rep, o.reps, r.p50_us, r.p99_us, r.max_us, r.n, r.expected,
-                    static_cast<unsigned long long>(r.dropped), r.overruns, r.cpu.sched_pct, r.cpu.per_thread.c_str());
+                    static_cast<unsigned long long>(r.dropped), r.overruns, r.daemon_p50_us, r.daemon_p99_us,
+                    r.cpu.sched_pct, r.cpu.per_thread.c_str());
         std::fflush(stdout);
         lat[n].push_back(r);
       }
@@ -796,12 +815,14 @@ int main(int argc, char** argv) {
       row("jitter, 1 kHz, priority 0 (SCHED_OTHER)", jitter(l1k0), "(none)", "-");
     }
     for (const auto& [n, runs] : lat) {
-      std::vector<double> p50, p99, mx;
+      std::vector<double> p50, p99, mx, d50, d99;
       std::uint64_t dropped = 0;
       for (const auto& r : runs) {
         p50.push_back(r.p50_us);
         p99.push_back(r.p99_us);
         mx.push_back(r.max_us);
+        d50.push_back(r.daemon_p50_us);
+        d99.push_back(r.daemon_p99_us);
         dropped += r.dropped;
       }
       const Spread s99 = spread(p99);
@@ -815,6 +836,8 @@ int main(int argc, char** argv) {
       } else {
         row(fmt("latency, 1 kHz, %d client%s", n, n == 1 ? "" : "s"), m, "(none)", "-");
       }
+      row(fmt("  of it in the daemon, %d client%s", n, n == 1 ? "" : "s"),
+          "p50 " + us_spread(spread(d50)) + ", p99 " + us_spread(spread(d99)) + " us", "", "");
     }
     std::printf(
         "\nnotes:\n"
@@ -822,7 +845,9 @@ int main(int argc, char** argv) {
         "  t_ns is stamped at the START of the simulated bus read, so the figure includes read + fuse + hand-off\n"
         "  (spsc queue, eventfd) + the I/O thread's encode and write + the socket + the client thread's wake-up.\n"
         "  Latency figures are the median over %d runs, [min-max] across runs; samples dropped for a slow client\n"
-        "  carry no latency. Jitter is the status histogram over the whole daemon life (warm-up included), 4 clients.\n"
+        "  carry no latency. 'In the daemon' is STATUS latency_ns: t_ns to written to every client's socket, over the\n"
+        "  daemon's life (warm-up included); the rest is the socket and the client's wake-up.\n"
+        "  Jitter is the status histogram over the whole daemon life (warm-up included), 4 clients.\n"
         "  CPU is utime+stime of all daemon threads over %.0f s as %% of one core (schedstat, ns resolution, beside it\n"
         "  in the [load] lines); MB = 10^6 bytes. The clients run on the same machine and compete for its CPUs.\n",
         o.reps, o.seconds);

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include "daemon_config.hpp"
 
 using namespace imufuse::config;
@@ -101,6 +103,24 @@ TEST(Config, RejectsBadValues) {
   EXPECT_NE(error_of("[acquisition]\nbackend = \"gpio\"\n"), "");  // hardware needs [[sensor]]
   EXPECT_NE(error_of("[realtime]\npriority = 1.5\n"), "");
   EXPECT_NE(error_of("[acquisition.gpio]\nscl = [1, 2]\nsda = [3, 4, 5]\n"), "");
+}
+
+TEST(Config, BothThreadsShareTheLastCpuByDefault) {
+  const long last = sysconf(_SC_NPROCESSORS_ONLN) - 1;
+  const RealtimeConfig d = parse_config("", "empty.conf").realtime;
+  EXPECT_EQ(d.acquisition_cpu(), last);
+  EXPECT_EQ(d.io_thread_cpu(), last);
+  EXPECT_EQ(d.io_thread_priority(), 40);  // 10 below the cycle's 50
+  const RealtimeConfig pinned = parse_config("[realtime]\ncpu = 0\npriority = 30\n", "t.conf").realtime;
+  EXPECT_EQ(pinned.io_thread_cpu(), 0);  // follows the acquisition thread
+  EXPECT_EQ(pinned.io_thread_priority(), 20);
+  const RealtimeConfig free = parse_config("[realtime]\ncpu = -1\npriority = 5\n", "t.conf").realtime;
+  EXPECT_EQ(free.acquisition_cpu(), -1);
+  EXPECT_EQ(free.io_thread_cpu(), -1);
+  EXPECT_EQ(free.io_thread_priority(), 0);  // no room below 5: normal scheduling
+  const RealtimeConfig split = parse_config("[realtime]\ncpu = 1\nio_cpu = -1\nio_priority = 0\n", "t.conf").realtime;
+  EXPECT_EQ(split.io_thread_cpu(), -1);
+  EXPECT_EQ(split.io_thread_priority(), 0);
 }
 
 TEST(Config, IoPriorityMustStayBelowTheAcquisitionThread) {
