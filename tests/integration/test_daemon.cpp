@@ -397,11 +397,13 @@ TEST(Daemon, MirrorFollowsTheIioAbi) {
   std::vector<double> streamed;
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<double> mirrored;
-  while (std::chrono::steady_clock::now() - t0 < 1500ms) {
+  // Not before 100 streamed samples (0.5 s): until the mirror has been
+  // rewritten since the watch began it may hold a sample from before it.
+  while (mirrored.size() < 5 && std::chrono::steady_clock::now() - t0 < 20s) {
     auto l = c.line_of("IMU");
     ASSERT_TRUE(l);
     streamed.push_back(json::parse(*l)["accel"][2].get<double>());
-    if (streamed.size() % 40 == 20)
+    if (streamed.size() >= 100 && streamed.size() % 40 == 20)
       mirrored.push_back(std::stod(slurp(dev0 + "/in_accel_z_raw")) * std::stod(slurp(dev0 + "/in_accel_scale")));
   }
   // The mirror may hold a sample the client has not read yet: read on a bit.
