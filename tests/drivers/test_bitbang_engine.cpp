@@ -1,5 +1,6 @@
 // The lockstep bit-bang engine against the wire-level simulator.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -277,7 +278,8 @@ TEST(BitBangEngine, SlowPortLowersTheAchievedRateAndSaysSo) {
 }
 
 TEST(VcdTrace, HeaderInitialValuesAndClosingStamp) {
-  const std::string path = ::testing::TempDir() + "/engine_trace.vcd";
+  // Per process, so parallel runs do not share it; removed once read.
+  const std::string path = ::testing::TempDir() + "engine_trace_" + std::to_string(::getpid()) + ".vcd";
   {
     WireRig rig(4);
     sim::VcdTrace trace;
@@ -291,6 +293,7 @@ TEST(VcdTrace, HeaderInitialValuesAndClosingStamp) {
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string text = ss.str();
+  std::remove(path.c_str());
   for (const char* name : {" scl0 ", " sda0 ", " scl3 ", " sda3 "}) EXPECT_NE(text.find(name), std::string::npos) << name;
   const auto defs = text.find("$enddefinitions $end\n#0\n");
   ASSERT_NE(defs, std::string::npos);
