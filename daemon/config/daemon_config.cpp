@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 #include <toml++/toml.h>
-#include <unistd.h>
+#include <sched.h>
 
 #include "imufuse/fusion/array_simulator.hpp"
 
@@ -362,8 +362,14 @@ const char* backend_name(Backend b) {
 
 int RealtimeConfig::acquisition_cpu() const {
   if (cpu) return *cpu;
-  const long n = sysconf(_SC_NPROCESSORS_ONLN);
-  return n > 0 ? static_cast<int>(n - 1) : -1;  // CPU 0 takes most of the housekeeping
+  // The highest CPU this process may run on (a cpuset or CPUAffinity= may
+  // leave out the last online one); CPU 0 takes most of the housekeeping.
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof allowed, &allowed) == 0)
+    for (int c = CPU_SETSIZE - 1; c >= 0; --c)
+      if (CPU_ISSET(c, &allowed)) return c;
+  return -1;
 }
 
 int RealtimeConfig::io_thread_cpu() const { return io_cpu ? *io_cpu : acquisition_cpu(); }

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include <unistd.h>
+#include <sched.h>
 
 #include "daemon_config.hpp"
 
@@ -106,7 +106,11 @@ TEST(Config, RejectsBadValues) {
 }
 
 TEST(Config, BothThreadsShareTheLastCpuByDefault) {
-  const long last = sysconf(_SC_NPROCESSORS_ONLN) - 1;
+  cpu_set_t allowed;
+  ASSERT_EQ(sched_getaffinity(0, sizeof allowed, &allowed), 0);
+  int last = -1;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &allowed)) last = c;
   const RealtimeConfig d = parse_config("", "empty.conf").realtime;
   EXPECT_EQ(d.acquisition_cpu(), last);
   EXPECT_EQ(d.io_thread_cpu(), last);
