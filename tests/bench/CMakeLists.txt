@@ -18,6 +18,16 @@ foreach(src ${IMUFUSE_REPORTS})
   imufuse_warnings(${name})
 endforeach()
 
+# report_daemon's parts live in report_daemon/, out of the report_*.cpp glob
+# above, so that they build into it and not as reports of their own.
+if(TARGET report_daemon)
+  target_sources(report_daemon PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/proc_stats.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/report_util.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/stream_clients.cpp)
+  target_include_directories(report_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon)
+endif()
+
 # report_daemon runs the real daemon binary.
 if(TARGET report_daemon AND TARGET imufused)
   target_compile_definitions(report_daemon PRIVATE IMUFUSED_BIN="$<TARGET_FILE:imufused>")

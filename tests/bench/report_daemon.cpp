@@ -13,41 +13,32 @@
 //      (SCHED_FIFO) and = 0 (normal scheduling).
 // Every daemon it starts gets SIGTERM when its run ends, on errors and on
 // SIGINT/SIGTERM/SIGHUP to this program too.
-#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
-#include <sys/socket.h>
-#include <sys/vfs.h>
-#include <sys/un.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <cerrno>
-#include <cstdarg>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
-#include <limits>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <string_view>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "proc_stats.hpp"
+#include "report_util.hpp"
+#include "stream_clients.hpp"
 #include "temp_dir.hpp"
 
 #ifndef IMUFUSED_BIN
@@ -58,6 +49,18 @@ namespace {
 
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
+using imufuse::report::ClientGroup;
+using imufuse::report::cpu_between;
+using imufuse::report::cpu_snap;
+using imufuse::report::CpuSnap;
+using imufuse::report::CpuUse;
+using imufuse::report::fmt;
+using imufuse::report::fs_type;
+using imufuse::report::loadavg;
+using imufuse::report::Mem;
+using imufuse::report::mem_of;
+using imufuse::report::mono_ns;
+using imufuse::report::ThreadSnap;
 using imufuse::test::DaemonProcess;
 using imufuse::test::TempDir;
 using imufuse::test::TestClient;
@@ -91,30 +94,7 @@ void nap(std::chrono::duration<double> d) {
   check_interrupt();
 }
 
-std::int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
-std::string fmt(const char* f, ...) {
-  char buf[512];
-  va_list ap;
-  va_start(ap, f);
-  std::vsnprintf(buf, sizeof buf, f, ap);
-  va_end(ap);
-  return buf;
-}
 
 // Nearest-rank percentile of a sorted vector.
 template <class T>
@@ -143,129 +123,6 @@ Spread spread(const std::vector<double>& v) {
   s.lo = *std::min_element(v.begin(), v.end());
   s.hi = *std::max_element(v.begin(), v.end());
   return s;
-}
-
-// ---------------------------------------------------------------- /proc
-
-// Fields of /proc/PID[/task/TID]/stat after "(comm)": element k is field k + 3.
-std::vector<std::string> stat_fields(const std::string& path, std::string* comm = nullptr) {
-  const std::string s = slurp(path);
-  const std::size_t open = s.find('('), close = s.rfind(')');
-  if (open == std::string::npos || close == std::string::npos) return {};
-  if (comm) *comm = s.substr(open + 1, close - open - 1);
-  std::istringstream in(s.substr(close + 1));
-  std::vector<std::string> f;
-  for (std::string w; in >> w;) f.push_back(w);
-  return f;
-}
-
-long long ticks_of(const std::vector<std::string>& f) {  // utime (14) + stime (15)
-  if (f.size() < 13) return 0;
-  return std::atoll(f[11].c_str()) + std::atoll(f[12].c_str());
-}
-
-struct ThreadSnap {
-  std::string comm;
-  long long ticks = 0;
-  long long run_ns = 0;  // schedstat: time on a CPU, ns
-  long long slices = 0;  // schedstat: times it was put on a CPU (wake-ups and preemptions back)
-  int rt_priority = 0;
-  int policy = 0;        // 0 SCHED_OTHER, 1 SCHED_FIFO, 2 SCHED_RR
-};
-
-struct CpuSnap {
-  Clock::time_point wall;
-  long long ticks = 0;  // the whole process, utime + stime
-  std::map<int, ThreadSnap> threads;
-};
-
-CpuSnap cpu_snap(pid_t pid) {
-  CpuSnap c;
-  const std::string base = "/proc/" + std::to_string(pid);
-  c.ticks = ticks_of(stat_fields(base + "/stat"));
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(base + "/task", ec)) {
-    const int tid = std::atoi(e.path().filename().c_str());
-    ThreadSnap t;
-    const auto f = stat_fields(e.path().string() + "/stat", &t.comm);
-    if (f.empty()) continue;
-    t.ticks = ticks_of(f);
-    if (f.size() > 38) {
-      t.rt_priority = std::atoi(f[37].c_str());  // field 40
-      t.policy = std::atoi(f[38].c_str());       // field 41
-    }
-    std::istringstream sched(slurp(e.path().string() + "/schedstat"));
-    long long wait_ns = 0;
-    sched >> t.run_ns >> wait_ns >> t.slices;
-    c.threads[tid] = t;
-  }
-  c.wall = Clock::now();
-  return c;
-}
-
-struct CpuUse {
-  double pct = std::nan("");        // utime+stime, % of one core
-  double sched_pct = std::nan("");  // the same from schedstat (ns resolution)
-  // "imufused-rt 0.8 % 200/s, imufused 1.1 % 210/s": CPU and times on a CPU
-  // per second. The second is a count of work, not a time, so it does not
-  // swing with the host's load the way the CPU time of a guest does.
-  std::string per_thread;
-};
-
-CpuUse cpu_between(const CpuSnap& a, const CpuSnap& b) {
-  CpuUse u;
-  const double wall = std::chrono::duration<double>(b.wall - a.wall).count();
-  const double tck = static_cast<double>(sysconf(_SC_CLK_TCK));
-  u.pct = 100.0 * static_cast<double>(b.ticks - a.ticks) / tck / wall;
-  long long run = 0;
-  for (const auto& [tid, t] : b.threads) {
-    auto it = a.threads.find(tid);
-    const long long dr = t.run_ns - (it == a.threads.end() ? 0 : it->second.run_ns);
-    const long long ds = t.slices - (it == a.threads.end() ? 0 : it->second.slices);
-    run += dr;
-    const double pct = 100.0 * static_cast<double>(dr) * 1e-9 / wall;
-    if (!u.per_thread.empty()) u.per_thread += ", ";
-    u.per_thread += fmt("%s %.2f %% %.0f/s", t.comm.c_str(), pct, static_cast<double>(ds) / wall);
-  }
-  u.sched_pct = 100.0 * static_cast<double>(run) * 1e-9 / wall;
-  return u;
-}
-
-struct Mem {
-  double rss = std::nan(""), hwm = std::nan(""), locked = std::nan("");  // bytes
-};
-
-Mem mem_of(pid_t pid) {
-  Mem m;
-  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/status"));
-  for (std::string line; std::getline(in, line);) {
-    double* dst = line.rfind("VmRSS:", 0) == 0 ? &m.rss
-                  : line.rfind("VmHWM:", 0) == 0 ? &m.hwm
-                  : line.rfind("VmLck:", 0) == 0 ? &m.locked
-                                                 : nullptr;
-    if (dst) *dst = 1024.0 * std::strtod(line.c_str() + 6, nullptr);  // kB
-  }
-  return m;
-}
-
-std::string fs_type(const std::string& path) {
-  struct statfs st{};
-  if (::statfs(path.c_str(), &st) != 0) return "?";
-  switch (static_cast<unsigned long>(st.f_type)) {
-    case 0x01021994UL: return "tmpfs";
-    case 0xEF53UL: return "ext2/3/4";
-    case 0x9123683EUL: return "btrfs";
-    case 0x58465342UL: return "xfs";
-    case 0x794C7630UL: return "overlayfs";
-    default: return fmt("fs magic 0x%lx", static_cast<unsigned long>(st.f_type));
-  }
-}
-
-std::string loadavg() {
-  std::istringstream in(slurp("/proc/loadavg"));
-  std::string a, b, c;
-  in >> a >> b >> c;
-  return a + " " + b + " " + c;
 }
 
 // ---------------------------------------------------------------- the daemon
@@ -383,160 +240,6 @@ Status query_status(const std::string& socket) {
   s.samples = number(j, "samples");
   return s;
 }
-
-// ---------------------------------------------------------------- clients
-
-// One JSON client in its own thread: a blocking recv loop that stamps
-// CLOCK_MONOTONIC as soon as recv returns and, for every IMU line in what it
-// got, records now - t_ns when t_ns falls inside the measurement window.
-class StreamClient {
- public:
-  StreamClient(const std::string& path, std::size_t reserve) {
-    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd_ < 0) throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-      const int e = errno;
-      ::close(fd_);
-      throw std::runtime_error("connect " + path + ": " + std::strerror(e));
-    }
-    timeval tv{0, 100000};  // so the thread sees the stop flag
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-    const char watch[] = "{\"cmd\":\"watch\",\"format\":\"json\"}\n";
-    if (::send(fd_, watch, sizeof watch - 1, MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof watch - 1)) {
-      ::close(fd_);
-      throw std::runtime_error("send watch failed");
-    }
-    latency_ns_.reserve(reserve);
-  }
-  ~StreamClient() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  StreamClient(const StreamClient&) = delete;
-  StreamClient& operator=(const StreamClient&) = delete;
-
-  void run(const std::atomic<bool>& stop, const std::atomic<std::int64_t>& from, const std::atomic<std::int64_t>& to,
-           int priority) {
-    if (priority > 0) {
-      sched_param sp{};
-      sp.sched_priority = priority;
-      if (int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp)) {
-        error_ = std::string("client SCHED_FIFO: ") + std::strerror(e);
-        return;
-      }
-    }
-    std::vector<char> buf(1 << 16);
-    std::string pending;
-    while (!stop.load(std::memory_order_relaxed)) {
-      const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
-      const std::int64_t now = mono_ns();
-      if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
-        error_ = std::string("recv: ") + std::strerror(errno);
-        return;
-      }
-      if (n == 0) {
-        error_ = "the daemon closed the connection" + (last_other_.empty() ? "" : " after " + last_other_);
-        return;
-      }
-      pending.append(buf.data(), static_cast<std::size_t>(n));
-      const std::int64_t lo = from.load(std::memory_order_relaxed), hi = to.load(std::memory_order_relaxed);
-      std::size_t pos = 0;
-      for (std::size_t nl; (nl = pending.find('\n', pos)) != std::string::npos; pos = nl + 1)
-        handle(std::string_view(pending).substr(pos, nl - pos), now, lo, hi);
-      pending.erase(0, pos);
-    }
-  }
-
-  const std::vector<std::int64_t>& latency_ns() const { return latency_ns_; }
-  std::uint64_t samples() const { return samples_; }
-  std::uint64_t dropped() const { return dropped_; }
-  const std::string& error() const { return error_; }
-
- private:
-  void handle(std::string_view line, std::int64_t now, std::int64_t lo, std::int64_t hi) {
-    static constexpr std::string_view kImu = "{\"class\":\"IMU\"", kDropped = "{\"class\":\"DROPPED\"",
-                                      kTns = "\"t_ns\":", kCount = "\"count\":";
-    if (line.starts_with(kImu)) {
-      ++samples_;
-      const std::size_t at = line.find(kTns);
-      std::int64_t t = 0;
-      if (at == std::string_view::npos ||
-          std::from_chars(line.data() + at + kTns.size(), line.data() + line.size(), t).ec != std::errc()) {
-        error_ = "an IMU line without t_ns";
-        return;
-      }
-      if (t >= lo && t < hi) latency_ns_.push_back(now - t);
-    } else if (line.starts_with(kDropped)) {
-      const std::size_t at = line.find(kCount);
-      std::uint64_t c = 0;
-      if (at != std::string_view::npos) std::from_chars(line.data() + at + kCount.size(), line.data() + line.size(), c);
-      dropped_ += c;
-    } else {
-      last_other_ = std::string(line.substr(0, 200));
-    }
-  }
-
-  int fd_ = -1;
-  std::vector<std::int64_t> latency_ns_;
-  std::uint64_t samples_ = 0, dropped_ = 0;
-  std::string error_, last_other_;
-};
-
-// N clients, each in a thread; stopped and joined when this goes away.
-class ClientGroup {
- public:
-  ClientGroup(const std::string& socket, int n, std::size_t reserve_each, int priority) {
-    for (int i = 0; i < n; ++i) clients_.push_back(std::make_unique<StreamClient>(socket, reserve_each));
-    for (auto& c : clients_)
-      threads_.emplace_back([this, p = c.get(), priority] { p->run(stop_, from_, to_, priority); });
-  }
-  ~ClientGroup() { stop(); }
-  ClientGroup(const ClientGroup&) = delete;
-  ClientGroup& operator=(const ClientGroup&) = delete;
-
-  void set_window(std::int64_t from, std::int64_t to) {
-    to_.store(to);
-    from_.store(from);
-  }
-  void stop() {
-    stop_.store(true);
-    for (auto& t : threads_)
-      if (t.joinable()) t.join();
-  }
-  // Throws if a client failed (refused, disconnected, bad line).
-  void check() const {
-    for (std::size_t i = 0; i < clients_.size(); ++i)
-      if (!clients_[i]->error().empty())
-        throw std::runtime_error(fmt("client %zu of %zu: %s", i + 1, clients_.size(), clients_[i]->error().c_str()));
-  }
-  std::uint64_t samples() const {
-    std::uint64_t n = 0;
-    for (const auto& c : clients_) n += c->samples();
-    return n;
-  }
-  std::uint64_t dropped() const {
-    std::uint64_t n = 0;
-    for (const auto& c : clients_) n += c->dropped();
-    return n;
-  }
-  std::vector<std::int64_t> pooled_latency_ns() const {
-    std::vector<std::int64_t> all;
-    for (const auto& c : clients_) all.insert(all.end(), c->latency_ns().begin(), c->latency_ns().end());
-    std::sort(all.begin(), all.end());
-    return all;
-  }
-  std::size_t size() const { return clients_.size(); }
-
- private:
-  std::vector<std::unique_ptr<StreamClient>> clients_;
-  std::vector<std::thread> threads_;
-  std::atomic<bool> stop_{false};
-  std::atomic<std::int64_t> from_{std::numeric_limits<std::int64_t>::max()};
-  std::atomic<std::int64_t> to_{std::numeric_limits<std::int64_t>::max()};
-};
 
 // ---------------------------------------------------------------- the runs
 
