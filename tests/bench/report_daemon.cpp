@@ -143,6 +143,7 @@ struct Options {
   // The daemon's own [realtime] settings for its I/O thread and CPUs; unset,
   // the daemon's defaults apply (what the SPEC figures are taken with).
   std::optional<int> io_priority, cpu, io_cpu;
+  bool no_mirror = false;  // diagnosis: the daemon without its IIO mirror
   std::string only;  // "", "load" or "latency"
 };
 
@@ -156,10 +157,16 @@ class Daemon {
     if (o.io_priority && priority > *o.io_priority) realtime += fmt("io_priority = %d\n", *o.io_priority);
     if (o.cpu) realtime += fmt("cpu = %d\n", *o.cpu);
     if (o.io_cpu) realtime += fmt("io_cpu = %d\n", *o.io_cpu);
-    imufuse::test::write_file(conf, realtime + fmt("[socket]\nmax_clients = %d\n", kMaxClients));
-    proc_ = std::make_unique<DaemonProcess>(
-        o.imufused, std::vector<std::string>{"--simulate", "--config", conf, "--rate", fmt("%g", rate_hz)},
-        dir.dir().string());
+    std::vector<std::string> args{"--simulate", "--config", conf, "--rate", fmt("%g", rate_hz)};
+    std::string rest = fmt("[socket]\nmax_clients = %d\n", kMaxClients);
+    if (o.no_mirror) {
+      // --mirror would switch it back on, so the harness must not add its paths.
+      rest += "[mirror]\nenabled = false\n";
+      args.insert(args.end(), {"--socket", dir.dir().string() + "/imufused.sock"});
+    }
+    imufuse::test::write_file(conf, realtime + rest);
+    proc_ = std::make_unique<DaemonProcess>(o.imufused, args, dir.dir().string(),
+                                            std::map<std::string, std::string>{}, !o.no_mirror);
     // So that a profiler can attach: perf record -g -p PID
     std::printf("  imufused pid %d: %g Hz, realtime.priority %d\n", pid(), rate_hz, priority);
     std::fflush(stdout);
@@ -365,6 +372,7 @@ void usage(std::FILE* to) {
                "  --cpu N, --io-cpu N  realtime.cpu / realtime.io_cpu: pin the acquisition / I/O thread\n"
                "diagnosis only (off by default):\n"
                "  --client-priority P  run the client threads at SCHED_FIFO P\n"
+               "  --no-mirror          run the daemon with [mirror] enabled = false (its share of the CPU)\n"
                "  --only load|latency  run only the CPU/RSS/jitter runs or only the latency runs\n"
                "  --help               this text\n",
                IMUFUSED_BIN);
@@ -409,6 +417,8 @@ int main(int argc, char** argv) {
         o.cpu = static_cast<int>(value(-1));
       } else if (a == "--io-cpu") {
         o.io_cpu = static_cast<int>(value(-1));
+      } else if (a == "--no-mirror") {
+        o.no_mirror = true;
       } else if (a == "--dir" && i + 1 < argc) {
         o.dir = argv[++i];
       } else {
@@ -449,6 +459,7 @@ int main(int argc, char** argv) {
   std::printf("socket and mirror under %s (%s)\n", o.dir.c_str(), fs_type(o.dir).c_str());
   if (o.client_priority > 0)
     std::printf("DIAGNOSIS RUN: client threads SCHED_FIFO %d\n", o.client_priority);
+  if (o.no_mirror) std::printf("DIAGNOSIS RUN: the IIO mirror is off\n");
   if (o.io_priority || o.cpu || o.io_cpu)
     std::printf("daemon [realtime] set here:%s%s%s\n", o.io_priority ? fmt(" io_priority = %d", *o.io_priority).c_str() : "",
                 o.cpu ? fmt(" cpu = %d", *o.cpu).c_str() : "", o.io_cpu ? fmt(" io_cpu = %d", *o.io_cpu).c_str() : "");
