@@ -79,7 +79,7 @@ struct FusionConfig {
 // and of its CPU time on a virtual machine (docs/benchmarks.md).
 struct RealtimeConfig {
   int priority = 50;               // SCHED_FIFO priority, 0 = normal scheduling
-  std::optional<int> cpu;          // unset: the last online CPU; -1: no affinity
+  std::optional<int> cpu;          // unset: the highest CPU we may run on (if SCHED_FIFO); -1: none
   bool lock_memory = true;
   std::optional<int> io_priority;  // unset: priority - 10 (normal when that is < 1); 0: normal
   std::optional<int> io_cpu;       // unset: the acquisition thread's CPU; -1: no affinity

@@ -77,6 +77,7 @@ void AcquisitionLoop::start() {
   pthread_attr_destroy(&attr);
   if (e != 0) throw std::runtime_error(std::string("cannot start the acquisition thread: ") + std::strerror(e));
   running_ = true;
+  set_up_.wait(false);  // the I/O thread's placement depends on what this one got
 }
 
 void AcquisitionLoop::stop() {
@@ -89,11 +90,16 @@ void AcquisitionLoop::stop() {
 
 void AcquisitionLoop::setup_thread() {
   pthread_setname_np(pthread_self(), "imufused-rt");
-  pin_current_thread(rt_.acquisition_cpu(), "realtime.cpu", "acquisition");
   fifo_ = make_current_thread_fifo(rt_.priority, "realtime.priority", "acquisition");
+  // The default CPU is for a real-time pair; without SCHED_FIFO two normal
+  // threads on one CPU would only compete, so leave the choice to the kernel.
+  const int cpu = rt_.cpu ? *rt_.cpu : fifo_ ? rt_.acquisition_cpu() : -1;
+  if (pin_current_thread(cpu, "realtime.cpu", "acquisition")) cpu_ = cpu;
   // Normal threads get 50 us of timer slack; a sample clock wants none.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   prefault_stack();
+  set_up_.store(true);
+  set_up_.notify_all();
 }
 
 void AcquisitionLoop::run() {

@@ -61,9 +61,11 @@ class AcquisitionLoop {
   bool pop(OutputSample& out) { return queue_.pop(out); }
   bool post(const TuningCommand& c) { return commands_.push(c); }
   const AcquisitionStats& stats() const { return stats_; }
-  // What the real-time set-up actually got (for status and the log).
+  // What the real-time set-up actually got (for status, the log and the
+  // I/O thread's placement); settled when start() returns.
   bool realtime_scheduling() const { return fifo_; }
   bool memory_locked() const { return locked_; }
+  int cpu() const { return cpu_; }  // -1: not pinned
 
  private:
   void run();
@@ -80,6 +82,8 @@ class AcquisitionLoop {
   AcquisitionStats stats_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> fifo_{false}, locked_{false};
+  std::atomic<int> cpu_{-1};
+  std::atomic<bool> set_up_{false};
   pthread_t thread_{};
   bool running_ = false;
 };

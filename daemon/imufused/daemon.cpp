@@ -96,10 +96,21 @@ void Daemon::arm_wakeup() {
 }
 
 void Daemon::setup_io_thread() {
-  pin_current_thread(config_.realtime.io_thread_cpu(), "realtime.io_cpu", "I/O");
+  const config::RealtimeConfig& rt = config_.realtime;
+  // Follow the acquisition thread's CPU (whatever it really got), unless told.
+  const int cpu = rt.io_cpu ? *rt.io_cpu : loop_->cpu();
+  if (pin_current_thread(cpu, "realtime.io_cpu", "I/O")) io_cpu_ = cpu;
   // SCHED_FIFO keeps the clients this thread wakes from preempting it half
-  // way through a fan-out of one sample.
-  make_current_thread_fifo(config_.realtime.io_thread_priority(), "realtime.io_priority", "I/O");
+  // way through a fan-out of one sample. Never when the cycle itself did not
+  // get it: the I/O thread would then preempt the cycle it serves.
+  if (rt.io_thread_priority() > 0 && !loop_->realtime_scheduling()) {
+    // A warning only when the user asked for it; the default just follows.
+    if (rt.io_priority)
+      log_warning("realtime.io_priority = %d: not applied, because the acquisition thread has no SCHED_FIFO",
+                  *rt.io_priority);
+  } else if (make_current_thread_fifo(rt.io_thread_priority(), "realtime.io_priority", "I/O")) {
+    io_priority_ = rt.io_thread_priority();
+  }
 }
 
 void Daemon::drain() {
@@ -159,8 +170,13 @@ void Daemon::on_tick() {
     set.gyro_bandwidth_hz = req.gyro_bandwidth_hz;
     set.accel_bandwidth_hz = req.accel_bandwidth_hz;
     if (set.gyro_bandwidth_hz || set.accel_bandwidth_hz) {
-      if (std::string why = apply_set(set); !why.empty()) log_warning("mirror: %s", why.c_str());
-      else log_info("mirror: bandwidths now gyro %g Hz, accel %g Hz", settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz);
+      if (std::string why = apply_set(set); !why.empty()) {
+        log_warning("mirror: %s; reverted", why.c_str());
+        mirror_->set_bandwidths(settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz);
+      } else {
+        log_info("mirror: bandwidths now gyro %g Hz, accel %g Hz", settings().gyro_bandwidth_hz,
+                 settings().accel_bandwidth_hz);
+      }
     }
     if (have_latest_) mirror_->update(latest_);
     last_mirror_ = now;
@@ -317,12 +333,11 @@ int Daemon::run() {
   loop_->start();
   setup_io_thread();  // after the acquisition thread exists, so it inherits none of this
   arm_wakeup();
-  const config::RealtimeConfig& rt = config_.realtime;
   log_info("imufused %s: %s backend, %zu sensors, %g Hz, socket %s%s%s; acquisition thread CPU %d, SCHED_FIFO %d; "
-           "I/O thread CPU %d, SCHED_FIFO %d (CPU -1: any; SCHED_FIFO 0: normal scheduling)",
+           "I/O thread CPU %d, SCHED_FIFO %d (as granted; CPU -1: any, SCHED_FIFO 0: normal scheduling)",
            IMUFUSE_VERSION, source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
-           mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", rt.acquisition_cpu(), rt.priority,
-           rt.io_thread_cpu(), rt.io_thread_priority());
+           mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", loop_->cpu(),
+           loop_->realtime_scheduling() ? config_.realtime.priority : 0, io_cpu_, io_priority_);
   on_tick();
   io_.run();
   return 0;

@@ -71,7 +71,8 @@ class Daemon final : public SessionHost {
   boost::asio::steady_timer tick_;
   OutputSample latest_{};
   bool have_latest_ = false;
-  // t_ns -> written to every client; only the I/O thread writes it.
+  int io_cpu_ = -1, io_priority_ = 0;  // what the I/O thread got
+  // t_ns -> handed to every client; only the I/O thread writes it.
   JitterHistogram sent_latency_;
   bool ready_ = false;
   std::uint64_t published_ = 0;

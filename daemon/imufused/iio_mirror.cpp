@@ -81,17 +81,18 @@ void IioMirror::close_dirs() {
     }
 }
 
-void IioMirror::failed(const Device& d, const char* attr, const char* what) {
-  if (!failing_)
-    log_warning("mirror: cannot %s %s/%s: %s (further failures are not logged until a write succeeds)", what,
-                d.path.c_str(), attr, std::strerror(errno));
-  failing_ = true;
+void IioMirror::failed(Device& d, const char* attr, const char* what) {
+  if (!d.failing)
+    log_warning("mirror: cannot %s %s/%s: %s (further failures there are not logged until a write succeeds)", what,
+                d.path.c_str(), attr, errno ? std::strerror(errno) : "short write");
+  d.failing = true;
 }
 
 bool IioMirror::replace(Device& d, const char* attr, std::string_view text) {
   char tmp[96];
   std::snprintf(tmp, sizeof tmp, ".%s.tmp", attr);
   const mode_t mode = is_writable(attr) ? 0664 : 0444;
+  errno = 0;
   const int fd = ::openat(d.fd, tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
   if (fd < 0) {
     failed(d, attr, "write");
@@ -105,9 +106,9 @@ bool IioMirror::replace(Device& d, const char* attr, std::string_view text) {
     ::unlinkat(d.fd, tmp, 0);
     return false;
   }
-  if (failing_) {
-    log_info("mirror: writing %s again", root_.c_str());
-    failing_ = false;
+  if (d.failing) {
+    log_info("mirror: writing %s again", d.path.c_str());
+    d.failing = false;
   }
   return true;
 }
@@ -217,11 +218,11 @@ IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_ac
   auto check = [&](const char* attr, std::string& written, bool& empty_seen, double current,
                    std::optional<double>& out) {
     const std::string text = read_attr(dev0, attr);
-    if (text == written) return;
     // A writer that has truncated the file but not yet written to it: look
     // again at the next poll rather than revert what is on its way.
     if (text.empty() && !std::exchange(empty_seen, true)) return;
     empty_seen = false;
+    if (text == written) return;
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     while (end && (*end == '\n' || *end == ' ')) ++end;

@@ -63,12 +63,13 @@ class IioMirror {
     std::string path;
     int fd = -1;                                     // the directory, held open
     std::array<std::string, kRawValues> raw_text{};  // what each raw file holds now
+    bool failing = false;  // warn once per outage of this directory, not 70 times a second
   };
 
   void write(Device& d, const char* attr, std::string_view value);
   void write_raw(Device& d, RawValue v, long long value);
   bool replace(Device& d, const char* attr, std::string_view text);
-  void failed(const Device& d, const char* attr, const char* what);
+  void failed(Device& d, const char* attr, const char* what);
   std::string read_attr(const Device& d, const char* attr) const;
   void close_dirs();
 
@@ -79,7 +80,6 @@ class IioMirror {
   std::string written_gyro_bw_, written_accel_bw_;
   mode_t umask_ = 022;
   bool created_ = false;
-  bool failing_ = false;     // warn once per outage, not 350 times a second
   bool gyro_bw_empty_ = false, accel_bw_empty_ = false;  // that file was empty at the last poll
 };
 

@@ -78,7 +78,7 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
     r.jitter_p50_ns = jit.at("p50").get<std::int64_t>();
     r.jitter_p99_ns = jit.at("p99").get<std::int64_t>();
     r.jitter_max_ns = jit.at("max").get<std::int64_t>();
-    if (auto lat = j.find("latency_ns"); lat != j.end()) {  // new in 0.x: older daemons lack it
+    if (auto lat = j.find("latency_ns"); lat != j.end()) {  // protocol 1.1: a 1.0 daemon lacks it
       r.latency_p50_ns = lat->at("p50").get<std::int64_t>();
       r.latency_p99_ns = lat->at("p99").get<std::int64_t>();
       r.latency_max_ns = lat->at("max").get<std::int64_t>();

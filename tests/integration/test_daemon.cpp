@@ -210,6 +210,25 @@ TEST(Daemon, MalformedUnknownAndOversizedInput) {
   EXPECT_TRUE(c.closed_by_peer(2s));
 }
 
+TEST(Daemon, WithoutSchedFifoNeitherThreadIsPinnedOrRaised) {
+  // As uid 65534 (no RLIMIT_RTPRIO) the cycle is refused SCHED_FIFO; the I/O
+  // thread must then not ask for it (with a limit between the two priorities
+  // it would get it and preempt the cycle; root here cannot raise the limit to
+  // show that), and the one-CPU default, meant for a real-time pair, must not
+  // apply either.
+  TempDir d;
+  fs::permissions(d.dir(), fs::perms::all);
+  DaemonProcess p("/usr/bin/setpriv", {"--reuid=65534", "--regid=65534", "--clear-groups", IMUFUSED_BIN, "--simulate"},
+                  d.dir().string());
+  TestClient c(p.socket_path());
+  ASSERT_TRUE(c.line_of("VERSION")) << p.log();
+  const std::string log = p.log();
+  EXPECT_NE(log.find("SCHED_FIFO not permitted"), std::string::npos) << log;
+  EXPECT_NE(log.find("acquisition thread CPU -1, SCHED_FIFO 0; I/O thread CPU -1, SCHED_FIFO 0"), std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("io_priority"), std::string::npos) << "no warning for a default the user did not set\n" << log;
+}
+
 TEST(Daemon, SetNeedsRootOrTheAdminGroup) {
   TempDir d;
   const std::string conf = write_config(d, "[socket]\nmode = 0o666\n");
