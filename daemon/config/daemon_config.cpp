@@ -372,8 +372,6 @@ int RealtimeConfig::acquisition_cpu() const {
   return -1;
 }
 
-int RealtimeConfig::io_thread_cpu() const { return io_cpu ? *io_cpu : acquisition_cpu(); }
-
 int RealtimeConfig::io_thread_priority() const {
   if (io_priority) return *io_priority;
   return priority > 10 ? priority - 10 : 0;

@@ -84,8 +84,8 @@ struct RealtimeConfig {
   std::optional<int> io_priority;  // unset: priority - 10 (normal when that is < 1); 0: normal
   std::optional<int> io_cpu;       // unset: the acquisition thread's CPU; -1: no affinity
 
-  int acquisition_cpu() const;     // what to pin to, -1 for nothing
-  int io_thread_cpu() const;
+  int acquisition_cpu() const;     // the default's CPU, -1 for nothing (the I/O thread follows
+                                   // the CPU the acquisition thread really got: Daemon)
   int io_thread_priority() const;  // 0 = normal scheduling
 };
 

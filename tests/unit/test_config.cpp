@@ -105,7 +105,7 @@ TEST(Config, RejectsBadValues) {
   EXPECT_NE(error_of("[acquisition.gpio]\nscl = [1, 2]\nsda = [3, 4, 5]\n"), "");
 }
 
-TEST(Config, BothThreadsShareTheLastCpuByDefault) {
+TEST(Config, RealtimeDefaultsAreTheLastCpuAndTenBelowTheCycle) {
   cpu_set_t allowed;
   ASSERT_EQ(sched_getaffinity(0, sizeof allowed, &allowed), 0);
   int last = -1;
@@ -113,17 +113,14 @@ TEST(Config, BothThreadsShareTheLastCpuByDefault) {
     if (CPU_ISSET(c, &allowed)) last = c;
   const RealtimeConfig d = parse_config("", "empty.conf").realtime;
   EXPECT_EQ(d.acquisition_cpu(), last);
-  EXPECT_EQ(d.io_thread_cpu(), last);
   EXPECT_EQ(d.io_thread_priority(), 40);  // 10 below the cycle's 50
   const RealtimeConfig pinned = parse_config("[realtime]\ncpu = 0\npriority = 30\n", "t.conf").realtime;
-  EXPECT_EQ(pinned.io_thread_cpu(), 0);  // follows the acquisition thread
   EXPECT_EQ(pinned.io_thread_priority(), 20);
   const RealtimeConfig free = parse_config("[realtime]\ncpu = -1\npriority = 5\n", "t.conf").realtime;
   EXPECT_EQ(free.acquisition_cpu(), -1);
-  EXPECT_EQ(free.io_thread_cpu(), -1);
   EXPECT_EQ(free.io_thread_priority(), 0);  // no room below 5: normal scheduling
   const RealtimeConfig split = parse_config("[realtime]\ncpu = 1\nio_cpu = -1\nio_priority = 0\n", "t.conf").realtime;
-  EXPECT_EQ(split.io_thread_cpu(), -1);
+  EXPECT_EQ(split.io_cpu, -1);
   EXPECT_EQ(split.io_thread_priority(), 0);
 }
 
