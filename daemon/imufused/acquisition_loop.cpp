@@ -91,6 +91,7 @@ void AcquisitionLoop::stop() {
 void AcquisitionLoop::setup_thread() {
   pthread_setname_np(pthread_self(), "imufused-rt");
   fifo_ = make_current_thread_fifo(rt_.priority, "realtime.priority", "acquisition");
+  if (fifo_) source_.follow_acquisition_priority(rt_.priority);
   // The default CPU is for a real-time pair; without SCHED_FIFO two normal
   // threads on one CPU would only compete, so leave the choice to the kernel.
   const int cpu = rt_.cpu ? *rt_.cpu : fifo_ ? rt_.acquisition_cpu() : -1;

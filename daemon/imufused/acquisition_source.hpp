@@ -45,6 +45,12 @@ class AcquisitionSource {
   // cycle then follows the sensors' clock instead of sleeping on its timer.
   virtual bool paces_itself() const { return false; }
 
+  // Called once, from the acquisition thread, after it was granted SCHED_FIFO
+  // at `priority`. A source whose read() waits on threads of its own (the
+  // i2cdev backend's per-adapter workers) gives them the same priority, so
+  // the cycle never waits behind what it outranks. Warns, never throws.
+  virtual void follow_acquisition_priority(int /*priority*/) {}
+
   // Called from another thread at shutdown: a read() that hangs on a wedged
   // bus must give up soon after.
   virtual void interrupt() {}

@@ -2,6 +2,8 @@
 // lockstep, the /dev/i2c-N adapters read in parallel, or the simulated wire.
 // Kept apart from the read cycle: none of it runs after start(), and most of
 // it turns a bad setting or adapter into an error naming its config key.
+#include <sched.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -13,6 +15,7 @@
 #include <vector>
 
 #include "driver_source_impl.hpp"
+#include "log.hpp"
 
 namespace imufuse::daemon {
 namespace {
@@ -132,6 +135,15 @@ std::size_t DriverSource::Impl::open_i2cdev() {
   i2c_bus = std::make_unique<drv::I2cDevParallelBus>(ptrs);
   bus = i2c_bus.get();
   return list.size();
+}
+
+void DriverSource::follow_acquisition_priority(int priority) {
+  if (!impl_->i2c_bus) return;  // the other backends run in the caller's thread
+  if (const int e = impl_->i2c_bus->set_worker_scheduling(SCHED_FIFO, priority)) {
+    log_warning("realtime.priority = %d: the i2cdev adapter threads cannot have SCHED_FIFO (%s); "
+                "the cycle may wait behind normal threads",
+                priority, std::strerror(e));
+  }
 }
 
 std::size_t DriverSource::Impl::open_sim_wire() {

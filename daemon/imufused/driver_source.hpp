@@ -61,6 +61,7 @@ class DriverSource final : public AcquisitionSource {
   SensorCounters counters(int sensor) const override;
   const char* name() const override;
   bool paces_itself() const override;
+  void follow_acquisition_priority(int priority) override;
 
   // Not thread-safe; for tests and diagnostics from the reading thread.
   // The driver of sensor i (after start()), its last sample, and the

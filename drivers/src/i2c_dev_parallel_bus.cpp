@@ -1,5 +1,8 @@
 #include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <bit>
 
@@ -17,6 +20,15 @@ I2cDevParallelBus::~I2cDevParallelBus() {
   generation_.fetch_add(1);
   generation_.notify_all();
   for (auto& w : workers_) w.join();
+}
+
+int I2cDevParallelBus::set_worker_scheduling(int policy, int priority) {
+  sched_param sp{};
+  sp.sched_priority = priority;
+  for (auto& w : workers_) {
+    if (int e = pthread_setschedparam(w.native_handle(), policy, &sp)) return e;
+  }
+  return 0;
 }
 
 void I2cDevParallelBus::worker(std::size_t b) {

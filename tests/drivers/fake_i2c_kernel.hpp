@@ -6,6 +6,8 @@
 #include <linux/i2c-dev.h>
 #include <linux/i2c.h>
 
+#include <sched.h>
+
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -27,6 +29,7 @@ struct FakeAdapter {
   bool address_claimed = false;  // a kernel driver owns the address: I2C_SLAVE -> EBUSY
   int slave = -1;
   std::atomic<int> rdwr_calls{0}, smbus_calls{0};
+  std::atomic<int> rdwr_policy{-1};  // scheduling policy of the thread that made the last I2C_RDWR
   std::vector<int> last_rdwr_flags;  // i2c_msg.flags of the last I2C_RDWR
 };
 
@@ -75,6 +78,7 @@ class FakeI2cKernel {
         return 0;
       case I2C_RDWR: {
         ++a.rdwr_calls;
+        a.rdwr_policy = sched_getscheduler(0);
         if (!(a.funcs & I2C_FUNC_I2C)) return -EOPNOTSUPP;
         if (a.transfer_error) return -a.transfer_error;
         auto* data = static_cast<i2c_rdwr_ioctl_data*>(arg);

@@ -181,5 +181,30 @@ TEST(I2cDevParallelBus, OneFailingBusLeavesTheOthersAndLockstepReadingWorks) {
   EXPECT_NEAR(out[3].accel[2], 9.80665, 0.01);
 }
 
+TEST(I2cDevParallelBus, WorkersTakeTheSchedulingTheyAreGiven) {
+  FourAdapters f;
+  std::array<std::uint8_t, 4> who{};
+  std::array<Transfer, 4> results{};
+  f.parallel->read_registers(0b1111, 0x68, mpu::reg::WHO_AM_I, 1, who, results);
+  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), SCHED_OTHER);
+  // SCHED_BATCH needs no privilege, so this part runs everywhere.
+  ASSERT_EQ(f.parallel->set_worker_scheduling(SCHED_BATCH, 0), 0);
+  f.parallel->read_registers(0b1111, 0x68, mpu::reg::WHO_AM_I, 1, who, results);
+  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), SCHED_BATCH) << "bus " << b;
+  // An impossible request is reported, not ignored.
+  EXPECT_EQ(f.parallel->set_worker_scheduling(SCHED_FIFO, 1000), EINVAL);
+}
+
+TEST(I2cDevParallelBus, WorkersCanRunAtTheCyclesFifoPriority) {
+  FourAdapters f;
+  const int e = f.parallel->set_worker_scheduling(SCHED_FIFO, 1);
+  if (e == EPERM) GTEST_SKIP() << "SCHED_FIFO not permitted here (no CAP_SYS_NICE / RLIMIT_RTPRIO)";
+  ASSERT_EQ(e, 0);
+  std::array<std::uint8_t, 4> who{};
+  std::array<Transfer, 4> results{};
+  f.parallel->read_registers(0b1111, 0x68, mpu::reg::WHO_AM_I, 1, who, results);
+  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), SCHED_FIFO) << "bus " << b;
+}
+
 }  // namespace
 }  // namespace imufuse::drivers::test

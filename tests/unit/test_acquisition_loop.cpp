@@ -3,6 +3,8 @@
 // allocates nothing once running.
 #include <gtest/gtest.h>
 
+#include <sched.h>
+
 #include <thread>
 
 #include "acquisition_loop.hpp"
@@ -32,7 +34,52 @@ struct Fixture {
   static void wake(void* self) { static_cast<Fixture*>(self)->wakes.fetch_add(1, std::memory_order_relaxed); }
 };
 
+// SimSource, noting what the loop tells it about its scheduling.
+class PriorityNotingSource final : public daemon::AcquisitionSource {
+ public:
+  explicit PriorityNotingSource(daemon::AcquisitionSource& inner) : inner_(inner) {}
+  void start() override { inner_.start(); }
+  bool read(fusion::ArraySample& out, std::int64_t& s, std::int64_t& e) override { return inner_.read(out, s, e); }
+  void follow_acquisition_priority(int priority) override {
+    followed.fetch_add(1);
+    priority_ = priority;
+    policy_ = sched_getscheduler(0);
+  }
+  const std::vector<daemon::SensorInfo>& sensors() const override { return inner_.sensors(); }
+  daemon::SensorCounters counters(int i) const override { return inner_.counters(i); }
+  const char* name() const override { return "noting"; }
+  std::atomic<int> followed{0};
+  int priority_ = -1, policy_ = -1;
+
+ private:
+  daemon::AcquisitionSource& inner_;
+};
+
 }  // namespace
+
+TEST(AcquisitionLoop, TellsTheSourceThePriorityOnlyWhenItGotSchedFifo) {
+  Fixture f;
+  {
+    PriorityNotingSource noting(*f.source);
+    daemon::AcquisitionLoop loop(noting, f.pipeline, f.config.rate_hz, f.config.realtime, &Fixture::wake, &f);
+    loop.start();  // returns once the thread is set up
+    loop.stop();
+    EXPECT_FALSE(loop.realtime_scheduling());
+    EXPECT_EQ(noting.followed.load(), 0) << "priority 0 is normal scheduling: no helper thread may be raised";
+  }
+  f.config.realtime.priority = 3;
+  PriorityNotingSource noting(*f.source);
+  daemon::AcquisitionLoop loop(noting, f.pipeline, f.config.rate_hz, f.config.realtime, &Fixture::wake, &f);
+  loop.start();
+  loop.stop();
+  if (!loop.realtime_scheduling()) {
+    EXPECT_EQ(noting.followed.load(), 0);
+    GTEST_SKIP() << "SCHED_FIFO not permitted here; checked only that a refused thread raises nobody";
+  }
+  EXPECT_EQ(noting.followed.load(), 1);
+  EXPECT_EQ(noting.priority_, 3);
+  EXPECT_EQ(noting.policy_, SCHED_FIFO) << "called from the acquisition thread, after it was raised";
+}
 
 TEST(AcquisitionLoop, CycleDoesNotAllocateOnceRunning) {
   Fixture f;

@@ -30,6 +30,13 @@ class I2cDevParallelBus final : public ParallelBus {
   void read_registers(std::uint32_t mask, std::uint8_t address, std::uint8_t reg, std::size_t length,
                       std::span<std::uint8_t> out, std::span<Transfer> results) override;
 
+  // The caller waits for these threads on every transaction, so they must be
+  // scheduled like the caller: a worker left at normal priority would queue
+  // behind whatever the caller outranks (priority inversion). Takes the
+  // caller's policy and priority for every worker; returns 0, or the first
+  // error number, with the workers from it on left as they were.
+  int set_worker_scheduling(int policy, int priority);
+
   std::uint64_t last_skew_ns() const { return last_skew_ns_; }
   std::uint64_t max_skew_ns() const { return max_skew_ns_; }
 
