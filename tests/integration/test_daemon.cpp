@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -437,6 +438,25 @@ TEST(Daemon, MirrorFollowsTheIioAbi) {
     matched += found;
   }
   EXPECT_EQ(matched, static_cast<int>(mirrored.size()));
+}
+
+TEST(Daemon, MirrorFileModesAreTheAbisWhateverTheUmask) {
+  TempDir d;
+  const mode_t old = ::umask(077);  // the daemon inherits it
+  auto p = start(d);
+  ::umask(old);
+  std::this_thread::sleep_for(500ms);  // a few mirror updates: the modes must survive the rewrites
+  const auto mode = [](const std::string& f) {
+    struct stat st{};
+    EXPECT_EQ(::stat(f.c_str(), &st), 0) << f;
+    return st.st_mode & 07777;
+  };
+  const std::string dev0 = p->mirror_path() + "/iio:device0", dev2 = p->mirror_path() + "/iio:device2";
+  EXPECT_EQ(mode(dev0 + "/name"), 0444u);
+  EXPECT_EQ(mode(dev0 + "/in_accel_z_raw"), 0444u);
+  EXPECT_EQ(mode(dev2 + "/in_temp_raw"), 0444u);
+  EXPECT_EQ(mode(dev0 + "/in_anglvel_filter_low_pass_3db_frequency"), 0664u);
+  EXPECT_EQ(mode(dev0 + "/in_accel_filter_low_pass_3db_frequency"), 0664u);
 }
 
 TEST(Daemon, MirrorBandwidthWritesAreAppliedOrReverted) {
