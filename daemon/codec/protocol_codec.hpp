@@ -111,6 +111,9 @@ struct StatusReport {
   std::int64_t latency_p50_ns = 0;
   std::int64_t latency_p99_ns = 0;
   std::int64_t latency_max_ns = 0;
+  // False only in a report parsed from a protocol-1.0 daemon, which does not
+  // measure the latency: its zeros would be read as "no latency at all".
+  bool latency_known = true;
   std::uint32_t clients = 0;
   std::uint64_t dropped = 0;  // samples dropped for slow clients, all clients
   double uptime_s = 0;

@@ -82,6 +82,8 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
       r.latency_p50_ns = lat->at("p50").get<std::int64_t>();
       r.latency_p99_ns = lat->at("p99").get<std::int64_t>();
       r.latency_max_ns = lat->at("max").get<std::int64_t>();
+    } else {
+      r.latency_known = false;
     }
     r.clients = j.at("clients").get<std::uint32_t>();
     r.dropped = j.at("dropped").get<std::uint64_t>();

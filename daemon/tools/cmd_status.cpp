@@ -34,8 +34,11 @@ void print_report(const DaemonClient& client, const codec::StatusReport& r) {
   std::printf("  overruns    %llu\n", static_cast<unsigned long long>(r.overruns));
   std::printf("  jitter      p50 %.1f µs, p99 %.1f µs, max %.1f µs\n", us(r.jitter_p50_ns), us(r.jitter_p99_ns),
               us(r.jitter_max_ns));
-  std::printf("  latency     p50 %.1f µs, p99 %.1f µs, max %.1f µs (sample time to written to the clients)\n",
-              us(r.latency_p50_ns), us(r.latency_p99_ns), us(r.latency_max_ns));
+  if (r.latency_known)
+    std::printf("  latency     p50 %.1f µs, p99 %.1f µs, max %.1f µs (sample time to written to the clients)\n",
+                us(r.latency_p50_ns), us(r.latency_p99_ns), us(r.latency_max_ns));
+  else
+    std::printf("  latency     n/a (this imufused predates protocol 1.1 and does not measure it)\n");
   std::printf("  clients     %u\n", r.clients);
   std::printf("  dropped     %llu samples (for slow clients, all clients)\n",
               static_cast<unsigned long long>(r.dropped));

@@ -140,8 +140,12 @@ std::string render(const View& v, const Window& w, double interval_s) {
     const auto& r = *v.status;
     appendf(out, "   daemon %.2f Hz, %llu samples, %llu overruns\n", r.rate_hz,
             static_cast<unsigned long long>(r.samples), static_cast<unsigned long long>(r.overruns));
-    appendf(out, "  timing       cycle jitter p99 %.1f µs, sample to clients p99 %.1f µs\n",
-            static_cast<double>(r.jitter_p99_ns) / 1000.0, static_cast<double>(r.latency_p99_ns) / 1000.0);
+    appendf(out, "  timing       cycle jitter p99 %.1f µs, sample to clients p99 ",
+            static_cast<double>(r.jitter_p99_ns) / 1000.0);
+    if (r.latency_known)
+      appendf(out, "%.1f µs\n", static_cast<double>(r.latency_p99_ns) / 1000.0);
+    else
+      out += "n/a\n";
     appendf(out, "  filter       gyro %g Hz, accel %g Hz, decimate %u   clients %u\n", r.settings.gyro_bandwidth_hz,
             r.settings.accel_bandwidth_hz, r.settings.decimate, r.clients);
   } else {

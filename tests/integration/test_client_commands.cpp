@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 #include <imufuse/protocol.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -282,7 +284,7 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   const Result h = run(d, {"status", "--socket", daemon->socket_path()});
   ASSERT_EQ(h.status, 0) << h.err;
   for (const char* want : {"backend     sim", "rate        ", " Hz", "samples", "overruns", "jitter      p50 ",
-                           "µs, p99 ", "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
+                           "µs, p99 ", "latency     p50 ", "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
                            "decimate    1", "sensors     4, 4 in use", "mpu9150", "nack 0"})
     EXPECT_NE(h.out.find(want), std::string::npos) << "no '" << want << "' in\n" << h.out;
 
@@ -294,6 +296,58 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   EXPECT_NEAR(s["rate"].get<double>(), 200.0, 10.0);
   EXPECT_EQ(s["backend"], "sim");
   EXPECT_EQ(s["sensors"].size(), 4u);
+}
+
+// A protocol-1.0 daemon, which predates latency_ns: one connection, the
+// VERSION line, then a 1.0 STATUS for whatever the client sends.
+class Protocol10Daemon {
+ public:
+  explicit Protocol10Daemon(const std::string& path) : path_(path) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << std::strerror(errno);
+    EXPECT_EQ(::listen(fd_, 4), 0);
+    thread_ = std::thread([this] { serve(); });
+  }
+  ~Protocol10Daemon() {
+    ::shutdown(fd_, SHUT_RDWR);
+    thread_.join();
+    ::close(fd_);
+    ::unlink(path_.c_str());
+  }
+
+ private:
+  void serve() {
+    const int c = ::accept(fd_, nullptr, nullptr);
+    if (c < 0) return;
+    send_line(c, R"({"class":"VERSION","proto_major":1,"proto_minor":0,"release":"0.0.9","rate":200.0,"sensors":1})");
+    char buf[512];
+    if (::read(c, buf, sizeof buf) > 0)
+      send_line(c, R"({"class":"STATUS","rate":200.0,"samples":1000,"overruns":0,)"
+                   R"("jitter_ns":{"p50":1200,"p99":45000,"max":250000},"clients":1,"dropped":0,)"
+                   R"("uptime_s":5.0,"gyro_bandwidth":10.0,"accel_bandwidth":10.0,"decimate":1,"backend":"sim",)"
+                   R"("sensors":[{"index":0,"model":"mpu9150","in_use":true,"counters":{"nack":0}}]})");
+    ::close(c);
+  }
+  static void send_line(int fd, std::string line) {
+    line += '\n';
+    EXPECT_EQ(::write(fd, line.data(), line.size()), static_cast<ssize_t>(line.size()));
+  }
+  std::string path_;
+  int fd_ = -1;
+  std::thread thread_;
+};
+
+TEST(ClientCommands, StatusSaysNotMeasuredForALatencyAProtocol10DaemonLacks) {
+  TempDir d;
+  const std::string sock = d.path("old.sock");
+  Protocol10Daemon old(sock);
+  const Result h = run(d, {"status", "--socket", sock});
+  ASSERT_EQ(h.status, 0) << h.err;
+  EXPECT_NE(h.out.find("latency     n/a"), std::string::npos) << h.out;
+  EXPECT_NE(h.out.find("jitter      p50 1.2 µs, p99 45.0 µs"), std::string::npos) << h.out;
 }
 
 TEST(ClientCommands, SetChangesTheFilterAndStatusShowsIt) {
