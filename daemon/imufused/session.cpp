@@ -1,5 +1,7 @@
 #include "session.hpp"
 
+#include <chrono>
+
 #include "log.hpp"
 
 namespace imufuse::daemon {
@@ -7,7 +9,18 @@ namespace imufuse::daemon {
 namespace asio = boost::asio;
 
 Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::size_t queue_depth)
-    : socket_(std::move(socket)), host_(host), peer_(peer), queue_depth_(queue_depth) {}
+    : socket_(std::move(socket)),
+      host_(host),
+      peer_(peer),
+      queue_depth_(queue_depth),
+      budget_timer_(socket_.get_executor()) {}
+
+namespace {
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
 
 void Session::start() {
   std::string line;
@@ -19,6 +32,7 @@ void Session::start() {
 void Session::close() {
   if (!open_) return;
   open_ = false;
+  budget_timer_.cancel();
   boost::system::error_code ec;
   socket_.shutdown(Socket::shutdown_both, ec);
   socket_.close(ec);
@@ -37,22 +51,45 @@ void Session::read() {
       return;
     }
     splitter_.feed(std::string_view(read_buf_.data(), n));
-    std::string_view line;
-    for (;;) {
-      auto st = splitter_.next(line);
-      if (st == codec::LineSplitter::Status::Incomplete) break;
-      if (st == codec::LineSplitter::Status::Overflow) {
-        std::string msg;
-        codec::encode_error("line longer than 4096 bytes; closing the connection", msg);
-        send_json(std::move(msg));
-        closing_after_write_ = true;
-        return;  // no more reads: the connection ends once the error is out
-      }
-      handle_line(line);
-      if (!open_) return;
-    }
-    read();
+    pump();
   });
+}
+
+void Session::pump() {
+  std::string_view line;
+  for (;;) {
+    if (queued_replies_ >= kMaxUnreadReplies) {
+      waiting_for_replies_ = true;  // write_next() calls back once they drain
+      return;
+    }
+    const std::int64_t now = steady_ns();
+    if (!budget_.available(now)) {
+      budget_timer_.expires_after(std::chrono::nanoseconds(budget_.next_ns(now) - now));
+      budget_timer_.async_wait([this, self = shared_from_this()](boost::system::error_code ec) {
+        if (!ec && open_) pump();
+      });
+      return;
+    }
+    auto st = splitter_.next(line);
+    if (st == codec::LineSplitter::Status::Incomplete) break;
+    if (st == codec::LineSplitter::Status::Overflow) {
+      std::string msg;
+      codec::encode_error("line longer than 4096 bytes; closing the connection", msg);
+      send_json(std::move(msg));
+      closing_after_write_ = true;
+      return;  // no more reads: the connection ends once the error is out
+    }
+    budget_.spend();
+    handle_line(line);
+    if (!open_) return;
+  }
+  read();
+}
+
+void Session::resume_if_drained() {
+  if (!waiting_for_replies_ || !open_ || closing_after_write_ || queued_replies_ > kMaxUnreadReplies / 2) return;
+  waiting_for_replies_ = false;
+  pump();
 }
 
 void Session::handle_line(std::string_view line) {
@@ -131,6 +168,8 @@ void Session::enqueue(std::string msg, bool is_sample) {
         }
     }
     ++queued_samples_;
+  } else {
+    ++queued_replies_;
   }
   queue_.push_back({std::move(msg), is_sample});
   if (!writing_) write_next();
@@ -140,6 +179,7 @@ void Session::write_next() {
   if (queue_.empty() || !open_) {
     writing_ = false;
     if (closing_after_write_) close();
+    else resume_if_drained();
     return;
   }
   if (dropped_pending_ > 0) {
@@ -153,13 +193,14 @@ void Session::write_next() {
       note = std::move(frame);
     }
     queue_.push_front({std::move(note), false});
+    ++queued_replies_;
   }
   // Everything pending goes out in one write: at 1 kHz and many clients this
   // is what keeps the syscall count and the kernel's per-message overhead down.
   in_flight_.clear();
   while (!queue_.empty() && in_flight_.size() < kMaxWriteBytes) {
     Pending& p = queue_.front();
-    if (p.sample) --queued_samples_;
+    --(p.sample ? queued_samples_ : queued_replies_);
     in_flight_ += p.bytes;
     queue_.pop_front();
   }
@@ -172,6 +213,7 @@ void Session::write_next() {
     }
     write_next();
   });
+  resume_if_drained();
 }
 
 }  // namespace imufuse::daemon

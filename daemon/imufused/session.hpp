@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "command_budget.hpp"
 #include "protocol_codec.hpp"
 #include "sample_encodings.hpp"
 #include "session_host.hpp"
@@ -47,8 +48,19 @@ class Session : public std::enable_shared_from_this<Session> {
 
  private:
   static constexpr std::size_t kMaxWriteBytes = 64 * 1024;
+  // Commands are read no faster than this (docs/protocol.md, "Flow control"):
+  // a flood cannot keep the real-time I/O thread busy, and a client that never
+  // reads its replies cannot make them pile up. Either way the session only
+  // stops reading; the client's writes block and nothing is lost.
+  static constexpr std::int64_t kCommandsPerSecond = 1000;
+  static constexpr std::int64_t kCommandBurst = 32;
+  static constexpr std::size_t kMaxUnreadReplies = 64;
 
   void read();
+  // Handles the complete commands already read, as far as the budget and the
+  // unread replies allow; then reads on, or waits for the timer or a write.
+  void pump();
+  void resume_if_drained();
   void handle_line(std::string_view line);
   void enqueue(std::string msg, bool is_sample);
   void write_next();
@@ -60,6 +72,9 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t queue_depth_;
   codec::LineSplitter splitter_;
   std::array<char, 4096> read_buf_{};
+  CommandBudget budget_{kCommandsPerSecond, kCommandBurst};
+  boost::asio::steady_timer budget_timer_;
+  bool waiting_for_replies_ = false;  // stopped reading until the client reads
 
   bool watching_ = false;
   codec::WatchCommand watch_{};
@@ -71,6 +86,7 @@ class Session : public std::enable_shared_from_this<Session> {
   };
   std::deque<Pending> queue_;
   std::size_t queued_samples_ = 0;
+  std::size_t queued_replies_ = 0;  // everything queued that is not a sample
   std::string in_flight_;
   bool writing_ = false;
   std::uint64_t dropped_pending_ = 0;  // not yet reported to the client

@@ -1,0 +1,50 @@
+// How many commands one session may have handled: a token bucket in
+// nanoseconds of credit. The socket is usually open to every local user
+// (imufused.socket is 0666) and the I/O thread runs at SCHED_FIFO, so a
+// client that floods commands must not be able to keep it busy. Pure: the
+// caller passes the time, so the arithmetic is testable without a clock.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+
+namespace imufuse::daemon {
+
+class CommandBudget {
+ public:
+  // `per_second` commands on average, up to `burst` back to back.
+  CommandBudget(std::int64_t per_second, std::int64_t burst)
+      : cost_ns_(1000000000 / per_second), cap_ns_(cost_ns_ * burst), credit_ns_(cap_ns_) {}
+
+  // True if a command may be handled at `now_ns`. Does not spend anything:
+  // there may be no complete command to spend it on.
+  bool available(std::int64_t now_ns) {
+    refill(now_ns);
+    return credit_ns_ >= cost_ns_;
+  }
+  void spend() { credit_ns_ -= cost_ns_; }
+  // When the next command may be handled, if none may be now.
+  std::int64_t next_ns(std::int64_t now_ns) {
+    refill(now_ns);
+    return now_ns + std::max<std::int64_t>(0, cost_ns_ - credit_ns_);
+  }
+
+ private:
+  void refill(std::int64_t now_ns) {
+    if (!started_) {
+      started_ = true;
+      last_ns_ = now_ns;
+    } else if (now_ns > last_ns_) {
+      credit_ns_ = std::min(cap_ns_, credit_ns_ + (now_ns - last_ns_));
+      last_ns_ = now_ns;
+    }
+  }
+
+  std::int64_t cost_ns_;
+  std::int64_t cap_ns_;
+  std::int64_t credit_ns_;
+  std::int64_t last_ns_ = 0;
+  bool started_ = false;
+};
+
+}  // namespace imufuse::daemon
