@@ -281,9 +281,12 @@ TEST(Daemon, SocketActivation) {
   DaemonProcess p("/usr/bin/systemd-socket-activate",
                   {"-l", sock, IMUFUSED_BIN, "--simulate", "--mirror", d.path("iio")}, d.dir().string(), {}, false,
                   false);
-  for (int i = 0; i < 200 && !fs::exists(sock); ++i) std::this_thread::sleep_for(10ms);
+  // Generous waits: once, under the packaging tests' parallel build, 2 s for
+  // the socket and 5 s for the daemon were not enough.
+  for (int i = 0; i < 1500 && !fs::exists(sock); ++i) std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE(fs::exists(sock)) << p.log();
   TestClient c(sock);  // the first connection starts the daemon
-  auto v = c.line_of("VERSION", 5000ms);
+  auto v = c.line_of("VERSION", 15000ms);
   ASSERT_TRUE(v) << p.log();
   c.send("{\"cmd\":\"watch\"}\n");
   EXPECT_TRUE(c.line_of("IMU"));
