@@ -13,7 +13,15 @@ Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::si
       host_(host),
       peer_(peer),
       queue_depth_(queue_depth),
-      budget_timer_(socket_.get_executor()) {}
+      budget_timer_(socket_.get_executor()) {
+  // write_some() must never block the I/O thread: see write_next().
+  boost::system::error_code ec;
+  socket_.non_blocking(true, ec);
+  if (ec) {
+    log_warning("client socket: cannot make it non-blocking (%s); closing it", ec.message().c_str());
+    close();
+  }
+}
 
 namespace {
 std::int64_t steady_ns() {
@@ -23,6 +31,7 @@ std::int64_t steady_ns() {
 }  // namespace
 
 void Session::start() {
+  if (!open_) return;
   std::string line;
   codec::encode_version(host_.version(), line);
   enqueue(std::move(line), false);
@@ -76,7 +85,7 @@ void Session::pump() {
       std::string msg;
       codec::encode_error("line longer than 4096 bytes; closing the connection", msg);
       send_json(std::move(msg));
-      closing_after_write_ = true;
+      close_after_flush();
       return;  // no more reads: the connection ends once the error is out
     }
     budget_.spend();
@@ -176,44 +185,59 @@ void Session::enqueue(std::string msg, bool is_sample) {
 }
 
 void Session::write_next() {
-  if (queue_.empty() || !open_) {
-    writing_ = false;
-    if (closing_after_write_) close();
-    else resume_if_drained();
-    return;
-  }
-  if (dropped_pending_ > 0) {
-    // Tell the client what it missed before the next thing it gets.
-    std::string note;
-    codec::encode_dropped(dropped_pending_, note);
-    dropped_pending_ = 0;
-    if (watch_.format == codec::StreamFormat::Binary) {
-      std::string frame;
-      codec::encode_frame_json(note, frame);
-      note = std::move(frame);
+  for (;;) {
+    if (queue_.empty() || !open_) {
+      writing_ = false;
+      if (closing_after_write_) close();
+      else resume_if_drained();
+      return;
     }
-    queue_.push_front({std::move(note), false});
-    ++queued_replies_;
-  }
-  // Everything pending goes out in one write: at 1 kHz and many clients this
-  // is what keeps the syscall count and the kernel's per-message overhead down.
-  in_flight_.clear();
-  while (!queue_.empty() && in_flight_.size() < kMaxWriteBytes) {
-    Pending& p = queue_.front();
-    --(p.sample ? queued_samples_ : queued_replies_);
-    in_flight_ += p.bytes;
-    queue_.pop_front();
-  }
-  writing_ = true;
-  auto self = shared_from_this();
-  asio::async_write(socket_, asio::buffer(in_flight_), [this, self](boost::system::error_code ec, std::size_t) {
-    if (ec) {
+    if (dropped_pending_ > 0) {
+      // Tell the client what it missed before the next thing it gets.
+      std::string note;
+      codec::encode_dropped(dropped_pending_, note);
+      dropped_pending_ = 0;
+      if (watch_.format == codec::StreamFormat::Binary) {
+        std::string frame;
+        codec::encode_frame_json(note, frame);
+        note = std::move(frame);
+      }
+      queue_.push_front({std::move(note), false});
+      ++queued_replies_;
+    }
+    // Everything pending goes out in one write: at 1 kHz and many clients this
+    // is what keeps the syscall count and the kernel's per-message overhead down.
+    in_flight_.clear();
+    while (!queue_.empty() && in_flight_.size() < kMaxWriteBytes) {
+      Pending& p = queue_.front();
+      --(p.sample ? queued_samples_ : queued_replies_);
+      in_flight_ += p.bytes;
+      queue_.pop_front();
+    }
+    // A client keeping up has room in its socket: write now, in this handler.
+    // An async_write would post a completion per client per sample, and the
+    // extra scheduler pass (one more epoll_wait each sample) is a measurable
+    // share of the daemon's CPU. Only what does not fit goes asynchronous.
+    boost::system::error_code ec;
+    const std::size_t n = socket_.write_some(asio::buffer(in_flight_), ec);
+    if (ec && ec != asio::error::would_block && ec != asio::error::try_again) {
       close();
       return;
     }
-    write_next();
-  });
-  resume_if_drained();
+    if (n == in_flight_.size()) continue;
+    writing_ = true;
+    auto self = shared_from_this();
+    asio::async_write(socket_, asio::buffer(in_flight_.data() + n, in_flight_.size() - n),
+                      [this, self](boost::system::error_code e, std::size_t) {
+                        if (e) {
+                          close();
+                          return;
+                        }
+                        write_next();
+                      });
+    resume_if_drained();
+    return;
+  }
 }
 
 }  // namespace imufuse::daemon
