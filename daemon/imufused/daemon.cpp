@@ -3,6 +3,7 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -114,13 +115,30 @@ void Daemon::setup_io_thread() {
 }
 
 void Daemon::drain() {
+  // The samples of one wake-up (more than one only when this thread fell
+  // behind) go to each client in one write; each sample's latency is taken
+  // once that write has been made.
+  std::array<std::int64_t, 16> stamps;
+  std::size_t n = 0;
+  const auto flush = [&] {
+    server_->uncork();
+    const auto now = static_cast<std::int64_t>(drivers::monotonic_ns());
+    for (std::size_t i = 0; i < n; ++i) sent_latency_.add(now - stamps[i]);
+    n = 0;
+  };
+  server_->cork();
   while (loop_->pop(latest_)) {
     have_latest_ = true;
     ++published_;
     ++rate_count_;
     server_->publish(latest_);
-    sent_latency_.add(static_cast<std::int64_t>(drivers::monotonic_ns()) - latest_.fused.t_ns);
+    stamps[n++] = latest_.fused.t_ns;
+    if (n == stamps.size()) {
+      flush();
+      server_->cork();
+    }
   }
+  flush();
   if (have_latest_ && !ready_) {
     ready_ = true;
     notifier_.ready(status_line());

@@ -42,24 +42,28 @@ bool is_writable(std::string_view attr) { return attr == kGyroBwAttr || attr == 
 constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw", "in_accel_x_raw",
                                     "in_accel_y_raw",   "in_accel_z_raw",   "in_temp_raw"};
 
-// umask() can only be read by setting it, and the setting is process-wide:
-// another thread creating a file in between would get the wrong mode. The
-// kernel shows it read-only in /proc/self/status since Linux 4.7.
+// Without /proc: a round trip through umask(), which another thread creating
+// a file in between would feel.
 mode_t current_umask() {
-  if (std::FILE* f = std::fopen("/proc/self/status", "re")) {
-    char line[256];
-    unsigned m = 0;
-    bool found = false;
-    while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "Umask: %o", &m) == 1;
-    std::fclose(f);
-    if (found) return static_cast<mode_t>(m);
-  }
+  if (auto m = umask_from_status("/proc/self/status")) return *m;
   const mode_t m = ::umask(0);
   ::umask(m);
   return m;
 }
 
 }  // namespace
+
+std::optional<mode_t> umask_from_status(const char* path) {
+  std::FILE* f = std::fopen(path, "re");
+  if (!f) return std::nullopt;
+  char line[256];
+  unsigned m = 0;
+  bool found = false;
+  while (!found && std::fgets(line, sizeof line, f)) found = std::sscanf(line, "Umask: %o", &m) == 1;
+  std::fclose(f);
+  if (!found) return std::nullopt;
+  return static_cast<mode_t>(m);
+}
 
 std::string format_mount_matrix(const fusion::Mat3& m) {
   std::string out;

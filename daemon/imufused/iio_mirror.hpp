@@ -31,6 +31,11 @@ inline constexpr double kFusedAccelScale = 1e-5;    // m/s^2 per LSB
 
 std::string format_mount_matrix(const fusion::Mat3& m);
 
+// The Umask line of a /proc/PID/status file (Linux 4.7 on), or nullopt. The
+// mirror reads its umask this way because umask() can only be read by
+// setting it, for the whole process.
+std::optional<mode_t> umask_from_status(const char* path);
+
 class IioMirror {
  public:
   IioMirror(std::string root, const config::DaemonConfig& config, const std::vector<SensorInfo>& sensors);

@@ -161,6 +161,14 @@ void Server::publish(const OutputSample& s) {
   for (auto& session : sessions_) session->deliver(encoded, decimate_);
 }
 
+void Server::cork() {
+  for (auto& session : sessions_) session->cork();
+}
+
+void Server::uncork() {
+  for (auto& session : sessions_) session->uncork();
+}
+
 std::size_t Server::clients() const {
   std::size_t n = 0;
   for (const auto& s : sessions_) n += s->open();

@@ -22,6 +22,9 @@ class Server {
   ~Server();
 
   void publish(const OutputSample& s);
+  // Around the samples of one wake-up: each client gets them in one write.
+  void cork();
+  void uncork();
   void set_decimate(std::uint32_t d) { decimate_ = d; }
   std::uint32_t decimate() const { return decimate_; }
   std::size_t clients() const;

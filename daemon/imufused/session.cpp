@@ -49,12 +49,23 @@ void Session::close() {
 
 void Session::close_after_flush() {
   closing_after_write_ = true;
-  if (!writing_) close();
+  if (!writing_ && !corked_) write_next();  // closes once the queue is empty
+}
+
+void Session::uncork() {
+  if (--corked_ == 0 && !writing_) write_next();
 }
 
 void Session::read() {
   auto self = shared_from_this();
   socket_.async_read_some(asio::buffer(read_buf_), [this, self](boost::system::error_code ec, std::size_t n) {
+    if (ec == asio::error::eof && open_) {
+      // The client shut down its side (socat and nc do at the end of their
+      // input). A watch goes on until it closes the socket; otherwise the
+      // replies go out first.
+      if (!watching_) close_after_flush();
+      return;
+    }
     if (ec || !open_) {
       close();
       return;
@@ -65,9 +76,15 @@ void Session::read() {
 }
 
 void Session::pump() {
+  cork();  // the replies to this burst go out in one write
+  pump_lines();
+  uncork();
+}
+
+void Session::pump_lines() {
   std::string_view line;
   for (;;) {
-    if (queued_replies_ >= kMaxUnreadReplies) {
+    if (unwritten_replies() >= kMaxUnreadReplies) {
       waiting_for_replies_ = true;  // write_next() calls back once they drain
       return;
     }
@@ -96,7 +113,8 @@ void Session::pump() {
 }
 
 void Session::resume_if_drained() {
-  if (!waiting_for_replies_ || !open_ || closing_after_write_ || queued_replies_ > kMaxUnreadReplies / 2) return;
+  if (!waiting_for_replies_ || !open_ || closing_after_write_ || unwritten_replies() > kMaxUnreadReplies / 2)
+    return;
   waiting_for_replies_ = false;
   pump();
 }
@@ -181,7 +199,7 @@ void Session::enqueue(std::string msg, bool is_sample) {
     ++queued_replies_;
   }
   queue_.push_back({std::move(msg), is_sample});
-  if (!writing_) write_next();
+  if (!writing_ && !corked_) write_next();
 }
 
 void Session::write_next() {
@@ -208,9 +226,15 @@ void Session::write_next() {
     // Everything pending goes out in one write: at 1 kHz and many clients this
     // is what keeps the syscall count and the kernel's per-message overhead down.
     in_flight_.clear();
+    std::size_t replies = 0;
     while (!queue_.empty() && in_flight_.size() < kMaxWriteBytes) {
       Pending& p = queue_.front();
-      --(p.sample ? queued_samples_ : queued_replies_);
+      if (p.sample) {
+        --queued_samples_;
+      } else {
+        --queued_replies_;
+        ++replies;
+      }
       in_flight_ += p.bytes;
       queue_.pop_front();
     }
@@ -220,15 +244,18 @@ void Session::write_next() {
     // share of the daemon's CPU. Only what does not fit goes asynchronous.
     boost::system::error_code ec;
     const std::size_t n = socket_.write_some(asio::buffer(in_flight_), ec);
-    if (ec && ec != asio::error::would_block && ec != asio::error::try_again) {
+    if (ec && ec != asio::error::would_block && ec != asio::error::try_again && ec != asio::error::interrupted) {
       close();
       return;
     }
     if (n == in_flight_.size()) continue;
+    // Until this write completes its replies still count against the client.
+    in_flight_replies_ = replies;
     writing_ = true;
     auto self = shared_from_this();
     asio::async_write(socket_, asio::buffer(in_flight_.data() + n, in_flight_.size() - n),
                       [this, self](boost::system::error_code e, std::size_t) {
+                        in_flight_replies_ = 0;
                         if (e) {
                           close();
                           return;

@@ -35,6 +35,11 @@ class Session : public std::enable_shared_from_this<Session> {
   void close();
   // Closes once everything queued has been written (a refusal, an error).
   void close_after_flush();
+  // While corked, what is queued is not written: the samples of one drain and
+  // the replies to one burst of commands then go out in one write each.
+  // Corks nest; the last uncork() writes.
+  void cork() { ++corked_; }
+  void uncork();
   bool open() const { return open_; }
 
   // A new fused sample, encoded once for all sessions; `global_decimate` is
@@ -60,7 +65,9 @@ class Session : public std::enable_shared_from_this<Session> {
   // Handles the complete commands already read, as far as the budget and the
   // unread replies allow; then reads on, or waits for the timer or a write.
   void pump();
+  void pump_lines();
   void resume_if_drained();
+  std::size_t unwritten_replies() const { return queued_replies_ + in_flight_replies_; }
   void handle_line(std::string_view line);
   void enqueue(std::string msg, bool is_sample);
   void write_next();
@@ -87,6 +94,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::deque<Pending> queue_;
   std::size_t queued_samples_ = 0;
   std::size_t queued_replies_ = 0;  // everything queued that is not a sample
+  std::size_t in_flight_replies_ = 0;  // of those, the ones in a write not yet complete
+  int corked_ = 0;
   std::string in_flight_;
   bool writing_ = false;
   std::uint64_t dropped_pending_ = 0;  // not yet reported to the client

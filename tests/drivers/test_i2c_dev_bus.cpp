@@ -185,12 +185,15 @@ TEST(I2cDevParallelBus, WorkersTakeTheSchedulingTheyAreGiven) {
   FourAdapters f;
   std::array<std::uint8_t, 4> who{};
   std::array<Transfer, 4> results{};
+  // The workers start with the policy of the thread that made them.
+  const int own = sched_getscheduler(0);
   f.parallel->read_registers(0b1111, 0x68, mpu::reg::WHO_AM_I, 1, who, results);
-  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), SCHED_OTHER);
-  // SCHED_BATCH needs no privilege, so this part runs everywhere.
-  ASSERT_EQ(f.parallel->set_worker_scheduling(SCHED_BATCH, 0), 0);
+  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), own);
+  // SCHED_BATCH and SCHED_IDLE need no privilege, so this part runs everywhere.
+  const int other = own == SCHED_BATCH ? SCHED_IDLE : SCHED_BATCH;
+  ASSERT_EQ(f.parallel->set_worker_scheduling(other, 0), 0);
   f.parallel->read_registers(0b1111, 0x68, mpu::reg::WHO_AM_I, 1, who, results);
-  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), SCHED_BATCH) << "bus " << b;
+  for (int b = 0; b < 4; ++b) EXPECT_EQ(f.kernel.adapter(b).rdwr_policy.load(), other) << "bus " << b;
   // An impossible request is reported, not ignored.
   EXPECT_EQ(f.parallel->set_worker_scheduling(SCHED_FIFO, 1000), EINVAL);
 }

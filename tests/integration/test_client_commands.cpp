@@ -307,10 +307,12 @@ class Protocol10Daemon {
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
     std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
-    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << std::strerror(errno);
-    EXPECT_EQ(::listen(fd_, 4), 0);
+    listening_ = ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::listen(fd_, 4) == 0;
+    if (!listening_) error_ = std::strerror(errno);
     thread_ = std::thread([this] { serve(); });
   }
+  bool listening() const { return listening_; }
+  const std::string& error() const { return error_; }
   ~Protocol10Daemon() {
     ::shutdown(fd_, SHUT_RDWR);
     thread_.join();
@@ -337,6 +339,8 @@ class Protocol10Daemon {
   }
   std::string path_;
   int fd_ = -1;
+  bool listening_ = false;
+  std::string error_;
   std::thread thread_;
 };
 
@@ -344,6 +348,7 @@ TEST(ClientCommands, StatusSaysNotMeasuredForALatencyAProtocol10DaemonLacks) {
   TempDir d;
   const std::string sock = d.path("old.sock");
   Protocol10Daemon old(sock);
+  ASSERT_TRUE(old.listening()) << sock << ": " << old.error();
   const Result h = run(d, {"status", "--socket", sock});
   ASSERT_EQ(h.status, 0) << h.err;
   EXPECT_NE(h.out.find("latency     n/a"), std::string::npos) << h.out;

@@ -32,9 +32,11 @@ class I2cDevParallelBus final : public ParallelBus {
 
   // The caller waits for these threads on every transaction, so they must be
   // scheduled like the caller: a worker left at normal priority would queue
-  // behind whatever the caller outranks (priority inversion). Takes the
-  // caller's policy and priority for every worker; returns 0, or the first
-  // error number, with the workers from it on left as they were.
+  // behind whatever the caller outranks (priority inversion). Gives every
+  // worker `policy` at `priority` (the caller passes its own); returns 0, or
+  // the first error number, in which case the workers before the failing one
+  // have the new scheduling and the rest the old. CPU affinity is left alone:
+  // the workers run the buses side by side.
   int set_worker_scheduling(int policy, int priority);
 
   std::uint64_t last_skew_ns() const { return last_skew_ns_; }
