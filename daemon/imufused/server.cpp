@@ -8,6 +8,7 @@
 #include <systemd/sd-daemon.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -31,6 +32,25 @@ std::optional<gid_t> group_id(const std::string& name) {
   return out->gr_gid;
 }
 
+// The peer's supplementary groups as the kernel holds them (SO_PEERGROUPS,
+// Linux 4.13): the groups its file access is checked with, and no
+// name-service lookup, which on LDAP or sssd could block this real-time
+// thread for seconds. nullopt when the kernel does not have it.
+std::optional<bool> peer_in_group(int fd, gid_t wanted) {
+  std::vector<gid_t> groups(64);
+  for (int tries = 0; tries < 4; ++tries) {
+    auto len = static_cast<socklen_t>(groups.size() * sizeof(gid_t));
+    if (::getsockopt(fd, SOL_SOCKET, SO_PEERGROUPS, groups.data(), &len) == 0) {
+      groups.resize(len / sizeof(gid_t));
+      return std::find(groups.begin(), groups.end(), wanted) != groups.end();
+    }
+    if (errno != ERANGE) return std::nullopt;
+    groups.resize(len / sizeof(gid_t) + 1);  // the kernel said how many there are
+  }
+  return std::nullopt;
+}
+
+// The group database's view, for kernels without SO_PEERGROUPS.
 bool in_group(uid_t uid, gid_t primary, gid_t wanted) {
   if (primary == wanted) return true;
   std::vector<char> buf(16384);
@@ -113,7 +133,13 @@ PeerCredentials Server::credentials(stream::socket& s) const {
     p.pid = cred.pid;
     p.uid = cred.uid;
     p.gid = cred.gid;
-    p.admin = cred.uid == 0 || (admin_gid_ != static_cast<gid_t>(-1) && in_group(cred.uid, cred.gid, admin_gid_));
+    const bool have_group = admin_gid_ != static_cast<gid_t>(-1);
+    if (cred.uid == 0 || (have_group && cred.gid == admin_gid_)) {
+      p.admin = true;
+    } else if (have_group) {
+      const auto member = peer_in_group(s.native_handle(), admin_gid_);
+      p.admin = member ? *member : in_group(cred.uid, cred.gid, admin_gid_);
+    }
   }
   return p;
 }
