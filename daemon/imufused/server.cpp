@@ -84,7 +84,7 @@ bool stale_socket(const std::string& path) {
 }  // namespace
 
 Server::Server(asio::io_context& io, SessionHost& host, const config::SocketConfig& config)
-    : io_(io), host_(host), config_(config), acceptor_(io), path_(config.path) {
+    : io_(io), host_(host), config_(config), acceptor_(io), accept_timer_(io), path_(config.path) {
   if (auto gid = group_id(config.admin_group)) admin_gid_ = *gid;
   const int n = sd_listen_fds(1);
   if (n > 1) throw std::runtime_error("socket: systemd passed " + std::to_string(n) + " sockets, expected one");
@@ -145,12 +145,20 @@ PeerCredentials Server::credentials(stream::socket& s) const {
 }
 
 void Server::accept() {
+  const std::int64_t now = steady_now_ns();
+  if (!accept_budget_.available(now)) {
+    accept_timer_.expires_after(std::chrono::nanoseconds(accept_budget_.next_ns(now) - now));
+    accept_timer_.async_wait([this](boost::system::error_code ec) {
+      if (!ec && acceptor_.is_open()) accept();
+    });
+    return;
+  }
   acceptor_.async_accept([this](boost::system::error_code ec, stream::socket socket) {
+    if (ec == asio::error::operation_aborted) return;
+    accept_budget_.spend();  // a failure too: EMFILE must not spin this thread
     if (ec) {
-      if (ec != asio::error::operation_aborted) {
-        log_warning("socket: accept failed: %s", ec.message().c_str());
-        accept();
-      }
+      log_warning("socket: accept failed: %s", ec.message().c_str());
+      accept();
       return;
     }
     prune();
@@ -209,6 +217,7 @@ std::uint64_t Server::dropped_total() const {
 
 void Server::shutdown() {
   boost::system::error_code ec;
+  accept_timer_.cancel();
   acceptor_.close(ec);
   for (auto& s : sessions_) s->close();
   sessions_.clear();

@@ -12,6 +12,7 @@
 #include "daemon_config.hpp"
 #include "session.hpp"
 #include "session_host.hpp"
+#include "token_bucket.hpp"
 
 namespace imufuse::daemon {
 
@@ -45,6 +46,11 @@ class Server {
   SessionHost& host_;
   config::SocketConfig config_;
   boost::asio::local::stream_protocol::acceptor acceptor_;
+  // Connections are taken at up to 200/s (bursts of 128), the rest wait in
+  // the listen backlog: reconnecting must not get round the command limit,
+  // nor keep the real-time I/O thread busy with accepts and refusals.
+  TokenBucket accept_budget_{200, 128};
+  boost::asio::steady_timer accept_timer_;
   std::vector<std::shared_ptr<Session>> sessions_;
   std::string path_;
   bool activated_ = false;

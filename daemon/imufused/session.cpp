@@ -23,12 +23,6 @@ Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::si
   }
 }
 
-namespace {
-std::int64_t steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-}  // namespace
 
 void Session::start() {
   if (!open_) return;
@@ -88,7 +82,7 @@ void Session::pump_lines() {
       waiting_for_replies_ = true;  // write_next() calls back once they drain
       return;
     }
-    const std::int64_t now = steady_ns();
+    const std::int64_t now = steady_now_ns();
     if (!budget_.available(now)) {
       budget_timer_.expires_after(std::chrono::nanoseconds(budget_.next_ns(now) - now));
       budget_timer_.async_wait([this, self = shared_from_this()](boost::system::error_code ec) {

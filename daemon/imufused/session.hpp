@@ -11,10 +11,10 @@
 #include <memory>
 #include <string>
 
-#include "command_budget.hpp"
 #include "protocol_codec.hpp"
 #include "sample_encodings.hpp"
 #include "session_host.hpp"
+#include "token_bucket.hpp"
 
 namespace imufuse::daemon {
 
@@ -79,7 +79,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t queue_depth_;
   codec::LineSplitter splitter_;
   std::array<char, 4096> read_buf_{};
-  CommandBudget budget_{kCommandsPerSecond, kCommandBurst};
+  TokenBucket budget_{kCommandsPerSecond, kCommandBurst};
   boost::asio::steady_timer budget_timer_;
   bool waiting_for_replies_ = false;  // stopped reading until the client reads
 

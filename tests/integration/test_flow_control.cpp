@@ -1,6 +1,7 @@
-// Flow control of commands (docs/protocol.md, "Flow control"): a client that
-// floods commands is read at the command rate, and one that never reads its
-// replies stops being read. Neither loses a command or a reply.
+// Flow control of commands and connections (docs/protocol.md, "Flow
+// control"): a client that floods commands is read at the command rate, one
+// that never reads its replies stops being read, and connections are taken
+// at the accept rate. None of them loses a command or a reply.
 #include <gtest/gtest.h>
 #include <linux/sockios.h>
 #include <sys/ioctl.h>
@@ -137,4 +138,25 @@ TEST(FlowControl, AWatchGoesOnAfterTheClientShutsDownItsSide) {
   int samples = 0;
   while (samples < 100 && c.line_of("IMU", 3s)) ++samples;
   EXPECT_EQ(samples, 100);
+}
+
+TEST(FlowControl, ConnectionsAreTakenAtTheAcceptRate) {
+  // The server's accept budget (server.hpp): 200/s, bursts of 128.
+  TempDir d;
+  DaemonProcess p(IMUFUSED_BIN, {"--simulate"}, d.dir().string());
+  constexpr int kConnections = 400;
+  const auto t0 = std::chrono::steady_clock::now();
+  int greeted = 0;
+  for (int i = 0; i < kConnections; ++i) {
+    TestClient c(p.socket_path());  // connect, get VERSION, close
+    greeted += c.line_of("VERSION", 10s).has_value();
+  }
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(greeted, kConnections);
+  const double least = static_cast<double>(kConnections - 128) / 200;  // a lower bound only, as above
+  EXPECT_GE(took, 0.95 * least) << kConnections << " connections in " << took << " s";
+  TestClient after(p.socket_path());  // and the server still serves
+  ASSERT_TRUE(after.line_of("VERSION"));
+  after.send("{\"cmd\":\"status\"}\n");
+  EXPECT_TRUE(after.line_of("STATUS"));
 }

@@ -1,15 +1,15 @@
-// The per-session command budget: a full burst at first, then the rate.
+// The token bucket of the command and accept limits: a full burst at first, then the rate.
 #include <gtest/gtest.h>
 
-#include "command_budget.hpp"
+#include "token_bucket.hpp"
 
-using imufuse::daemon::CommandBudget;
+using imufuse::daemon::TokenBucket;
 
 namespace {
 
 constexpr std::int64_t kMs = 1000000;
 
-int handled_until_empty(CommandBudget& b, std::int64_t now) {
+int handled_until_empty(TokenBucket& b, std::int64_t now) {
   int n = 0;
   while (b.available(now)) {
     b.spend();
@@ -20,8 +20,8 @@ int handled_until_empty(CommandBudget& b, std::int64_t now) {
 
 }  // namespace
 
-TEST(CommandBudget, AFullBurstThenOneCommandPerInterval) {
-  CommandBudget b(1000, 32);  // 1 ms per command
+TEST(TokenBucket, AFullBurstThenOneCommandPerInterval) {
+  TokenBucket b(1000, 32);  // 1 ms per command
   EXPECT_EQ(handled_until_empty(b, 5 * kMs), 32);
   EXPECT_FALSE(b.available(5 * kMs + kMs / 2));
   EXPECT_EQ(b.next_ns(5 * kMs + kMs / 2), 6 * kMs);
@@ -30,14 +30,14 @@ TEST(CommandBudget, AFullBurstThenOneCommandPerInterval) {
   EXPECT_EQ(handled_until_empty(b, 16 * kMs), 10);
 }
 
-TEST(CommandBudget, IdleTimeRefillsNoMoreThanTheBurst) {
-  CommandBudget b(1000, 32);
+TEST(TokenBucket, IdleTimeRefillsNoMoreThanTheBurst) {
+  TokenBucket b(1000, 32);
   EXPECT_EQ(handled_until_empty(b, 0), 32);
   EXPECT_EQ(handled_until_empty(b, 3600000 * kMs), 32);  // an hour idle
 }
 
-TEST(CommandBudget, AvailableSpendsNothingAndTimeGoingBackwardsAddsNothing) {
-  CommandBudget b(100, 1);  // 10 ms per command
+TEST(TokenBucket, AvailableSpendsNothingAndTimeGoingBackwardsAddsNothing) {
+  TokenBucket b(100, 1);  // 10 ms per command
   EXPECT_TRUE(b.available(50 * kMs));
   EXPECT_TRUE(b.available(50 * kMs));
   b.spend();
@@ -47,8 +47,8 @@ TEST(CommandBudget, AvailableSpendsNothingAndTimeGoingBackwardsAddsNothing) {
   EXPECT_TRUE(b.available(60 * kMs));
 }
 
-TEST(CommandBudget, SustainedRateOverASecondIsTheRate) {
-  CommandBudget b(1000, 32);
+TEST(TokenBucket, SustainedRateOverASecondIsTheRate) {
+  TokenBucket b(1000, 32);
   int n = 0;
   for (std::int64_t t = 0; t <= 1000 * kMs; t += kMs / 4) n += handled_until_empty(b, t);
   EXPECT_EQ(n, 32 + 1000);

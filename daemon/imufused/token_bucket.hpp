@@ -1,29 +1,30 @@
-// How many commands one session may have handled: a token bucket in
-// nanoseconds of credit. The socket is usually open to every local user
-// (imufused.socket is 0666) and the I/O thread runs at SCHED_FIFO, so a
-// client that floods commands must not be able to keep it busy. Pure: the
+// A token bucket in nanoseconds of credit: how many commands one session, or
+// how many connections the server, may take. The socket is usually open to
+// every local user (imufused.socket is 0666) and the I/O thread runs at
+// SCHED_FIFO, so no client may keep it busy by flooding either. Pure: the
 // caller passes the time, so the arithmetic is testable without a clock.
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 
 namespace imufuse::daemon {
 
-class CommandBudget {
+class TokenBucket {
  public:
-  // `per_second` commands on average, up to `burst` back to back.
-  CommandBudget(std::int64_t per_second, std::int64_t burst)
+  // `per_second` events on average, up to `burst` back to back.
+  TokenBucket(std::int64_t per_second, std::int64_t burst)
       : cost_ns_(1000000000 / per_second), cap_ns_(cost_ns_ * burst), credit_ns_(cap_ns_) {}
 
-  // True if a command may be handled at `now_ns`. Does not spend anything:
-  // there may be no complete command to spend it on.
+  // True if one more may be taken at `now_ns`. Does not spend anything:
+  // there may be nothing to spend it on yet.
   bool available(std::int64_t now_ns) {
     refill(now_ns);
     return credit_ns_ >= cost_ns_;
   }
   void spend() { credit_ns_ -= cost_ns_; }
-  // When the next command may be handled, if none may be now.
+  // When the next one may be taken, if none may be now.
   std::int64_t next_ns(std::int64_t now_ns) {
     refill(now_ns);
     return now_ns + std::max<std::int64_t>(0, cost_ns_ - credit_ns_);
@@ -46,5 +47,11 @@ class CommandBudget {
   std::int64_t last_ns_ = 0;
   bool started_ = false;
 };
+
+// The clock the daemon's buckets run on, matching Asio's steady_timer.
+inline std::int64_t steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
 
 }  // namespace imufuse::daemon
