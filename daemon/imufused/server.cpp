@@ -147,7 +147,7 @@ PeerCredentials Server::credentials(stream::socket& s) const {
 void Server::accept() {
   const std::int64_t now = steady_now_ns();
   if (!accept_budget_.available(now)) {
-    accept_timer_.expires_after(std::chrono::nanoseconds(accept_budget_.next_ns(now) - now));
+    accept_timer_.expires_after(accept_budget_.wait(now));
     accept_timer_.async_wait([this](boost::system::error_code ec) {
       if (!ec && acceptor_.is_open()) accept();
     });

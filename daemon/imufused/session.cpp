@@ -1,7 +1,5 @@
 #include "session.hpp"
 
-#include <chrono>
-
 #include "log.hpp"
 
 namespace imufuse::daemon {
@@ -22,7 +20,6 @@ Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::si
     close();
   }
 }
-
 
 void Session::start() {
   if (!open_) return;
@@ -84,7 +81,7 @@ void Session::pump_lines() {
     }
     const std::int64_t now = steady_now_ns();
     if (!budget_.available(now)) {
-      budget_timer_.expires_after(std::chrono::nanoseconds(budget_.next_ns(now) - now));
+      budget_timer_.expires_after(budget_.wait(now));
       budget_timer_.async_wait([this, self = shared_from_this()](boost::system::error_code ec) {
         if (!ec && open_) pump();
       });

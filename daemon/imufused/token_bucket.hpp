@@ -24,10 +24,11 @@ class TokenBucket {
     return credit_ns_ >= cost_ns_;
   }
   void spend() { credit_ns_ -= cost_ns_; }
-  // When the next one may be taken, if none may be now.
-  std::int64_t next_ns(std::int64_t now_ns) {
+  // How long until the next one may be taken (0 if one may be now): what
+  // the caller's timer waits.
+  std::chrono::nanoseconds wait(std::int64_t now_ns) {
     refill(now_ns);
-    return now_ns + std::max<std::int64_t>(0, cost_ns_ - credit_ns_);
+    return std::chrono::nanoseconds(std::max<std::int64_t>(0, cost_ns_ - credit_ns_));
   }
 
  private:

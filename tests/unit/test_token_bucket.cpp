@@ -24,7 +24,7 @@ TEST(TokenBucket, AFullBurstThenOneCommandPerInterval) {
   TokenBucket b(1000, 32);  // 1 ms per command
   EXPECT_EQ(handled_until_empty(b, 5 * kMs), 32);
   EXPECT_FALSE(b.available(5 * kMs + kMs / 2));
-  EXPECT_EQ(b.next_ns(5 * kMs + kMs / 2), 6 * kMs);
+  EXPECT_EQ(b.wait(5 * kMs + kMs / 2).count(), kMs / 2);
   EXPECT_TRUE(b.available(6 * kMs));
   b.spend();
   EXPECT_EQ(handled_until_empty(b, 16 * kMs), 10);
@@ -43,7 +43,7 @@ TEST(TokenBucket, AvailableSpendsNothingAndTimeGoingBackwardsAddsNothing) {
   b.spend();
   EXPECT_FALSE(b.available(40 * kMs));
   EXPECT_FALSE(b.available(59 * kMs));
-  EXPECT_EQ(b.next_ns(59 * kMs), 60 * kMs);
+  EXPECT_EQ(b.wait(59 * kMs).count(), kMs);
   EXPECT_TRUE(b.available(60 * kMs));
 }
 
