@@ -329,6 +329,14 @@ void encode_status(const StatusReport& r, std::string& out) {
                  {"jitter_ns", {{"p50", r.jitter_p50_ns}, {"p99", r.jitter_p99_ns}, {"max", r.jitter_max_ns}}},
                  {"latency_ns", {{"p50", r.latency_p50_ns}, {"p99", r.latency_p99_ns}, {"max", r.latency_max_ns}}},
                  {"clients", r.clients}, {"dropped", r.dropped}, {"uptime_s", r.uptime_s}};
+  if (r.recent_known) {
+    auto pct = [](const Percentiles& p) {
+      return ordered_json{{"p50", p.p50_ns}, {"p99", p.p99_ns}, {"max", p.max_ns}, {"count", p.count}};
+    };
+    j["recent"] = ordered_json{{"window_s", r.recent_window_s},
+                               {"jitter_ns", pct(r.recent_jitter)},
+                               {"latency_ns", pct(r.recent_latency)}};
+  }
   put_settings(r.settings, j);
   j["backend"] = r.backend;
   j["sensors"] = std::move(sensors);

@@ -119,6 +119,7 @@ void AcquisitionLoop::run() {
       if (last_woke) {
         const std::int64_t gap = woke - last_woke;
         stats_.jitter.add(gap - period_ns_);
+        stats_.recent_jitter.add(gap - period_ns_, woke);
         // A data-ready edge missed while the last cycle ran late.
         if (gap > period_ns_ * 3 / 2)
           stats_.overruns.fetch_add(static_cast<std::uint64_t>((gap + period_ns_ / 2) / period_ns_ - 1),
@@ -131,6 +132,7 @@ void AcquisitionLoop::run() {
       }
       woke = now_ns();
       stats_.jitter.add(woke - next);
+      stats_.recent_jitter.add(woke - next, woke);
     }
 
     TuningCommand cmd;

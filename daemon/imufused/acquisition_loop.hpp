@@ -13,6 +13,7 @@
 #include "daemon_config.hpp"
 #include "imufuse/fusion/pipeline.hpp"
 #include "jitter_histogram.hpp"
+#include "recent_histogram.hpp"
 
 namespace imufuse::daemon {
 
@@ -37,7 +38,8 @@ struct AcquisitionStats {
   std::atomic<std::uint64_t> read_failures{0};
   std::atomic<std::uint64_t> queue_full{0};     // samples the I/O thread was too slow for
   std::atomic<std::int64_t> last_cycle_ns{0};   // read + fuse time of the last cycle
-  JitterHistogram jitter;
+  JitterHistogram jitter;         // the daemon's whole life
+  RecentHistogram recent_jitter;  // the last 8-10 s
 };
 
 class AcquisitionLoop {

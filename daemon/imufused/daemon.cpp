@@ -123,7 +123,10 @@ void Daemon::drain() {
   const auto flush = [&] {
     server_->uncork();
     const auto now = static_cast<std::int64_t>(drivers::monotonic_ns());
-    for (std::size_t i = 0; i < n; ++i) sent_latency_.add(now - stamps[i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      sent_latency_.add(now - stamps[i]);
+      recent_latency_.add(now - stamps[i], now);
+    }
     n = 0;
   };
   server_->cork();
@@ -269,6 +272,11 @@ codec::StatusReport Daemon::status() const {
   r.latency_p50_ns = l.p50_ns;
   r.latency_p99_ns = l.p99_ns;
   r.latency_max_ns = l.max_ns;
+  const auto now = static_cast<std::int64_t>(drivers::monotonic_ns());
+  auto pct = [](const JitterHistogram::Summary& h) { return codec::Percentiles{h.count, h.p50_ns, h.p99_ns, h.max_ns}; };
+  r.recent_window_s = RecentHistogram::kWindowS;
+  r.recent_jitter = pct(st.recent_jitter.summary(now));
+  r.recent_latency = pct(recent_latency_.summary(now));
   r.clients = static_cast<std::uint32_t>(server_->clients());
   r.dropped = server_->dropped_total();
   r.uptime_s = std::chrono::duration<double>(Clock::now() - started_).count();

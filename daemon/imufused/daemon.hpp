@@ -16,6 +16,7 @@
 #include "daemon_config.hpp"
 #include "iio_mirror.hpp"
 #include "notifier.hpp"
+#include "recent_histogram.hpp"
 #include "server.hpp"
 #include "session_host.hpp"
 
@@ -74,6 +75,7 @@ class Daemon final : public SessionHost {
   int io_cpu_ = -1, io_priority_ = 0;  // what the I/O thread got
   // t_ns -> handed to every client; only the I/O thread writes it.
   JitterHistogram sent_latency_;
+  RecentHistogram recent_latency_;
   bool ready_ = false;
   std::uint64_t published_ = 0;
   // Tuning as the user set it (the pipeline's copy lives in the RT thread).

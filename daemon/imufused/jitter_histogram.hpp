@@ -38,6 +38,15 @@ class JitterHistogram {
   Summary summary() const;
   void reset();
 
+  // A snapshot that several histograms can be added into, for one summary
+  // over all of them (RecentHistogram's slots).
+  struct Counts {
+    std::array<std::uint64_t, kBins> bins{};
+    std::int64_t max_ns = 0;
+  };
+  void add_counts_to(Counts& into) const;
+  static Summary summarize(const Counts& counts);
+
  private:
   std::array<std::atomic<std::uint64_t>, kBins> bins_{};
   std::atomic<std::int64_t> max_{0};

@@ -85,6 +85,21 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
     } else {
       r.latency_known = false;
     }
+    if (auto rec = j.find("recent"); rec != j.end()) {  // protocol 1.2
+      auto pct = [](const json& p) {
+        codec::Percentiles out;
+        out.count = p.at("count").get<std::uint64_t>();
+        out.p50_ns = p.at("p50").get<std::int64_t>();
+        out.p99_ns = p.at("p99").get<std::int64_t>();
+        out.max_ns = p.at("max").get<std::int64_t>();
+        return out;
+      };
+      r.recent_window_s = rec->at("window_s").get<double>();
+      r.recent_jitter = pct(rec->at("jitter_ns"));
+      r.recent_latency = pct(rec->at("latency_ns"));
+    } else {
+      r.recent_known = false;
+    }
     r.clients = j.at("clients").get<std::uint32_t>();
     r.dropped = j.at("dropped").get<std::uint64_t>();
     r.uptime_s = j.value("uptime_s", 0.0);

@@ -14,9 +14,30 @@ constexpr const char* kCmd = "status";
 constexpr const char* kSynopsis =
     "imufuse status [--json] [--socket PATH]\n\n"
     "Shows the daemon's backend, the measured rate of the fused stream, samples,\n"
-    "overruns and the period jitter of the acquisition thread, clients and the samples\n"
+    "overruns, the period jitter of the acquisition thread and the latency of its\n"
+    "samples (over the daemon's life, then over the last seconds), clients and the samples\n"
     "dropped for slow ones, the filter settings and each sensor's counters.\n"
     "--json prints the daemon's STATUS message as it is (docs/protocol.md).";
+
+// The lifetime figures above keep an old bad minute; these are the last seconds.
+void print_recent(const codec::StatusReport& r) {
+  if (!r.recent_known) {
+    std::printf("  recent      n/a (this imufused predates protocol 1.2)\n");
+    return;
+  }
+  auto line = [&](const char* what, const codec::Percentiles& p, const char* of, const char* none) {
+    std::printf("    %-8s  ", what);
+    if (p.count == 0)
+      std::printf("%s\n", none);
+    else
+      std::printf("p50 %.1f µs, p99 %.1f µs, max %.1f µs over %llu %s\n", static_cast<double>(p.p50_ns) / 1000.0,
+                  static_cast<double>(p.p99_ns) / 1000.0, static_cast<double>(p.max_ns) / 1000.0,
+                  static_cast<unsigned long long>(p.count), of);
+  };
+  std::printf("  last %g s\n", r.recent_window_s);
+  line("jitter", r.recent_jitter, "cycles", "no cycle in this time: is acquisition stalled?");
+  line("latency", r.recent_latency, "samples", "no sample sent in this time");
+}
 
 void print_report(const DaemonClient& client, const codec::StatusReport& r) {
   auto us = [](std::int64_t ns) { return static_cast<double>(ns) / 1000.0; };
@@ -32,13 +53,15 @@ void print_report(const DaemonClient& client, const codec::StatusReport& r) {
   std::printf("  uptime      %.1f s\n", r.uptime_s);
   std::printf("  samples     %llu\n", static_cast<unsigned long long>(r.samples));
   std::printf("  overruns    %llu\n", static_cast<unsigned long long>(r.overruns));
-  std::printf("  jitter      p50 %.1f µs, p99 %.1f µs, max %.1f µs\n", us(r.jitter_p50_ns), us(r.jitter_p99_ns),
-              us(r.jitter_max_ns));
+  std::printf("  jitter      p50 %.1f µs, p99 %.1f µs, max %.1f µs (since start)\n", us(r.jitter_p50_ns),
+              us(r.jitter_p99_ns), us(r.jitter_max_ns));
   if (r.latency_known)
-    std::printf("  latency     p50 %.1f µs, p99 %.1f µs, max %.1f µs (sample time to written to the clients)\n",
-                us(r.latency_p50_ns), us(r.latency_p99_ns), us(r.latency_max_ns));
+    std::printf(
+        "  latency     p50 %.1f µs, p99 %.1f µs, max %.1f µs (since start; sample time to written to the clients)\n",
+        us(r.latency_p50_ns), us(r.latency_p99_ns), us(r.latency_max_ns));
   else
     std::printf("  latency     n/a (this imufused predates protocol 1.1 and does not measure it)\n");
+  print_recent(r);
   std::printf("  clients     %u\n", r.clients);
   std::printf("  dropped     %llu samples (for slow clients, all clients)\n",
               static_cast<unsigned long long>(r.dropped));

@@ -130,6 +130,26 @@ void fused_row(std::string& out, const char* label, const codec::DecodedSample& 
   out += '\n';
 }
 
+// A live view shows the last seconds; the lifetime figures only from a daemon
+// older than protocol 1.2, which has nothing else.
+void timing_row(std::string& out, const codec::StatusReport& r) {
+  auto us = [](std::int64_t ns) { return static_cast<double>(ns) / 1000.0; };
+  if (r.recent_known) {
+    appendf(out, "  timing       last %g s: cycle jitter p99 ", r.recent_window_s);
+    if (r.recent_jitter.count) appendf(out, "%.1f µs", us(r.recent_jitter.p99_ns));
+    else out += "- (no cycle: stalled?)";
+    out += ", sample to clients p99 ";
+    if (r.recent_latency.count) appendf(out, "%.1f µs\n", us(r.recent_latency.p99_ns));
+    else out += "-\n";
+    return;
+  }
+  appendf(out, "  timing       since start: cycle jitter p99 %.1f µs, sample to clients p99 ", us(r.jitter_p99_ns));
+  if (r.latency_known)
+    appendf(out, "%.1f µs\n", us(r.latency_p99_ns));
+  else
+    out += "n/a\n";
+}
+
 std::string render(const View& v, const Window& w, double interval_s) {
   std::string out;
   appendf(out, "imufuse top: imufused %s on %s", v.release.c_str(), v.socket.c_str());
@@ -140,12 +160,7 @@ std::string render(const View& v, const Window& w, double interval_s) {
     const auto& r = *v.status;
     appendf(out, "   daemon %.2f Hz, %llu samples, %llu overruns\n", r.rate_hz,
             static_cast<unsigned long long>(r.samples), static_cast<unsigned long long>(r.overruns));
-    appendf(out, "  timing       cycle jitter p99 %.1f µs, sample to clients p99 ",
-            static_cast<double>(r.jitter_p99_ns) / 1000.0);
-    if (r.latency_known)
-      appendf(out, "%.1f µs\n", static_cast<double>(r.latency_p99_ns) / 1000.0);
-    else
-      out += "n/a\n";
+    timing_row(out, r);
     appendf(out, "  filter       gyro %g Hz, accel %g Hz, decimate %u   clients %u\n", r.settings.gyro_bandwidth_hz,
             r.settings.accel_bandwidth_hz, r.settings.decimate, r.clients);
   } else {

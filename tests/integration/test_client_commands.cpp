@@ -284,7 +284,8 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   const Result h = run(d, {"status", "--socket", daemon->socket_path()});
   ASSERT_EQ(h.status, 0) << h.err;
   for (const char* want : {"backend     sim", "rate        ", " Hz", "samples", "overruns", "jitter      p50 ",
-                           "µs, p99 ", "latency     p50 ", "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
+                           "µs, p99 ", "latency     p50 ", "(since start", "  last 10 s\n",
+                           "    jitter    p50 ", " cycles\n", "    latency   p50 ", " samples\n", "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
                            "decimate    1", "sensors     4, 4 in use", "mpu9150", "nack 0"})
     EXPECT_NE(h.out.find(want), std::string::npos) << "no '" << want << "' in\n" << h.out;
 
@@ -296,6 +297,11 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   EXPECT_NEAR(s["rate"].get<double>(), 200.0, 10.0);
   EXPECT_EQ(s["backend"], "sim");
   EXPECT_EQ(s["sensors"].size(), 4u);
+  // Younger than the window: every cycle so far is in the recent figures.
+  EXPECT_EQ(s["recent"]["window_s"], 10.0);
+  const auto recent_cycles = s["recent"]["jitter_ns"]["count"].get<std::uint64_t>();
+  EXPECT_GE(recent_cycles, 200u);
+  EXPECT_LE(recent_cycles, s["samples"].get<std::uint64_t>() + 50);
 }
 
 // A protocol-1.0 daemon, which predates latency_ns: one connection, the
@@ -352,6 +358,7 @@ TEST(ClientCommands, StatusSaysNotMeasuredForALatencyAProtocol10DaemonLacks) {
   const Result h = run(d, {"status", "--socket", sock});
   ASSERT_EQ(h.status, 0) << h.err;
   EXPECT_NE(h.out.find("latency     n/a"), std::string::npos) << h.out;
+  EXPECT_NE(h.out.find("recent      n/a"), std::string::npos) << h.out;
   EXPECT_NE(h.out.find("jitter      p50 1.2 µs, p99 45.0 µs"), std::string::npos) << h.out;
 }
 
@@ -492,7 +499,8 @@ TEST(ClientCommands, TopShowsRatesSensorsFusedValuesAndResiduals) {
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.out.find('\x1b'), std::string::npos);  // --once: a plain frame
   for (const char* want : {"stream rate  ", "sim backend", "in use       0 1 2 3   (4 of 4 sensors)", "gyro deg/s",
-                           "gyro rad/s", "accel m/s^2", "residuals: sensor - fused", "drops"})
+                           "gyro rad/s", "accel m/s^2", "residuals: sensor - fused", "drops",
+                           "timing       last 10 s: cycle jitter p99 ", "sample to clients p99 "})
     EXPECT_NE(r.out.find(want), std::string::npos) << "no '" << want << "' in\n" << r.out;
   int sensor_rows = 0;
   for (const std::string& line : lines_of(r.out)) {

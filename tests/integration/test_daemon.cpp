@@ -181,7 +181,8 @@ TEST(Daemon, StatusReportsTheDaemonsShareOfTheLatency) {
   for (int i = 0; i < 200; ++i) ASSERT_TRUE(c.line_of("IMU")) << p->log();
   TestClient st(p->socket_path());
   st.send("{\"cmd\":\"status\"}\n");
-  const json lat = json::parse(*st.line_of("STATUS"))["latency_ns"];
+  const json status = json::parse(*st.line_of("STATUS"));
+  const json lat = status["latency_ns"];
   const auto p50 = lat["p50"].get<std::int64_t>(), p99 = lat["p99"].get<std::int64_t>(),
              max = lat["max"].get<std::int64_t>();
   EXPECT_GT(p50, 0);
@@ -191,6 +192,12 @@ TEST(Daemon, StatusReportsTheDaemonsShareOfTheLatency) {
   // (5 ms at 200 Hz) even on a loaded machine: 100 ms means it is not
   // measuring from the sample's own t_ns.
   EXPECT_LT(p50, 100000000);
+  // The daemon is younger than the recent window, so that holds every sample
+  // sent so far: at least the 200 this client read, and the same max.
+  const json recent = status["recent"]["latency_ns"];
+  EXPECT_GE(recent["count"].get<std::int64_t>(), 200);
+  EXPECT_EQ(recent["max"], lat["max"]);
+  EXPECT_EQ(recent["p50"], lat["p50"]);
 }
 
 TEST(Daemon, MalformedUnknownAndOversizedInput) {

@@ -10,6 +10,7 @@
 #include "acquisition_loop.hpp"
 #include "alloc_counter.hpp"
 #include "daemon_config.hpp"
+#include "imufuse/drivers/monotonic_clock.hpp"
 #include "sim_source.hpp"
 
 using namespace imufuse;
@@ -133,6 +134,11 @@ TEST(AcquisitionLoop, HandsOffInOrderAtTheRateAndTakesRetunes) {
   EXPECT_EQ(j.count, loop.stats().cycles.load());
   EXPECT_LE(j.p50_ns, j.p99_ns);
   EXPECT_LE(j.p99_ns, j.max_ns);
+  // The run is shorter than the recent window: the same cycles went into it.
+  const auto recent =
+      loop.stats().recent_jitter.summary(static_cast<std::int64_t>(imufuse::drivers::monotonic_ns()));
+  EXPECT_EQ(recent.count, j.count);
+  EXPECT_EQ(recent.max_ns, j.max_ns);
 }
 
 TEST(JitterHistogram, PercentilesAtBinResolution) {

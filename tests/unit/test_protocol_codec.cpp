@@ -314,7 +314,7 @@ TEST(ProtocolJson, ControlMessages) {
   std::string_view line;
   while (s.next(line) == LineSplitter::Status::Line) msgs.push_back(json::parse(line));
   ASSERT_EQ(msgs.size(), 6u);
-  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":1,"release":"0.1.0","rate":200.0,"sensors":4})"));
+  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":2,"release":"0.1.0","rate":200.0,"sensors":4})"));
   EXPECT_EQ(msgs[1]["class"], "ERROR");
   EXPECT_EQ(msgs[1]["message"].get<std::string>().substr(0, 12), "bad \"x\"\nline");
   EXPECT_EQ(msgs[2], json::parse(R"({"class":"DROPPED","count":123})"));
@@ -335,6 +335,9 @@ TEST(ProtocolJson, Status) {
   r.latency_p50_ns = 61000;
   r.latency_p99_ns = 240000;
   r.latency_max_ns = 2100000;
+  r.recent_window_s = 10;
+  r.recent_jitter = {2000, 1100, 9000, 31000};
+  r.recent_latency = {2000, 60000, 150000, 420000};
   r.clients = 2;
   r.dropped = 17;
   r.uptime_s = 5242.88;
@@ -352,6 +355,8 @@ TEST(ProtocolJson, Status) {
   EXPECT_EQ(j["overruns"], 3);
   EXPECT_EQ(j["jitter_ns"], json::parse(R"({"p50":1200,"p99":45000,"max":250000})"));
   EXPECT_EQ(j["latency_ns"], json::parse(R"({"p50":61000,"p99":240000,"max":2100000})"));
+  EXPECT_EQ(j["recent"], json::parse(R"({"window_s":10.0,"jitter_ns":{"p50":1100,"p99":9000,"max":31000,"count":2000},)"
+                                     R"("latency_ns":{"p50":60000,"p99":150000,"max":420000,"count":2000}})"));
   EXPECT_EQ(j["clients"], 2);
   EXPECT_EQ(j["dropped"], 17);
   EXPECT_EQ(j["uptime_s"], 5242.88);
