@@ -331,11 +331,10 @@ void encode_status(const StatusReport& r, std::string& out) {
                  {"clients", r.clients}, {"dropped", r.dropped}, {"uptime_s", r.uptime_s}};
   if (r.recent_known) {
     auto pct = [](const Percentiles& p) {
-      return ordered_json{{"p50", p.p50_ns}, {"p99", p.p99_ns}, {"max", p.max_ns}, {"count", p.count}};
+      return ordered_json{
+          {"p50", p.p50_ns}, {"p99", p.p99_ns}, {"max", p.max_ns}, {"count", p.count}, {"seconds", p.seconds}};
     };
-    j["recent"] = ordered_json{{"window_s", r.recent_window_s},
-                               {"jitter_ns", pct(r.recent_jitter)},
-                               {"latency_ns", pct(r.recent_latency)}};
+    j["recent"] = ordered_json{{"jitter_ns", pct(r.recent_jitter)}, {"latency_ns", pct(r.recent_latency)}};
   }
   put_settings(r.settings, j);
   j["backend"] = r.backend;

@@ -99,10 +99,12 @@ struct SensorStatus {
   std::map<std::string, std::uint64_t> counters;  // driver counters by name
 };
 
-// p50/p99/max of a duration over some stretch of time, and how many went in.
+// p50/p99/max of a duration over a stretch of time, how many went in, and
+// how long that stretch was.
 struct Percentiles {
   std::uint64_t count = 0;
   std::int64_t p50_ns = 0, p99_ns = 0, max_ns = 0;
+  double seconds = 0;
 };
 
 struct StatusReport {
@@ -120,11 +122,10 @@ struct StatusReport {
   // False only in a report parsed from a protocol-1.0 daemon, which does not
   // measure the latency: its zeros would be read as "no latency at all".
   bool latency_known = true;
-  // The jitter and the latency again, over the last recent_window_s only
-  // (protocol 1.2): lifetime figures keep an old bad minute for ever.
-  // recent_known is false in a report from an older daemon.
+  // The jitter and the latency again, over the last 8-10 s only (protocol
+  // 1.2): lifetime figures keep an old bad minute for ever. recent_known is
+  // false in a report from an older daemon.
   bool recent_known = true;
-  double recent_window_s = 0;
   Percentiles recent_jitter, recent_latency;
   std::uint32_t clients = 0;
   std::uint64_t dropped = 0;  // samples dropped for slow clients, all clients

@@ -273,8 +273,9 @@ codec::StatusReport Daemon::status() const {
   r.latency_p99_ns = l.p99_ns;
   r.latency_max_ns = l.max_ns;
   const auto now = static_cast<std::int64_t>(drivers::monotonic_ns());
-  auto pct = [](const JitterHistogram::Summary& h) { return codec::Percentiles{h.count, h.p50_ns, h.p99_ns, h.max_ns}; };
-  r.recent_window_s = RecentHistogram::kWindowS;
+  auto pct = [](const RecentHistogram::Summary& h) {
+    return codec::Percentiles{h.counts.count, h.counts.p50_ns, h.counts.p99_ns, h.counts.max_ns, h.seconds};
+  };
   r.recent_jitter = pct(st.recent_jitter.summary(now));
   r.recent_latency = pct(recent_latency_.summary(now));
   r.clients = static_cast<std::uint32_t>(server_->clients());

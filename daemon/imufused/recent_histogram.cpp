@@ -1,8 +1,11 @@
 #include "recent_histogram.hpp"
 
+#include <algorithm>
+
 namespace imufuse::daemon {
 
 void RecentHistogram::add(std::int64_t value_ns, std::int64_t now_ns) {
+  if (first_add_ns_.load(std::memory_order_relaxed) < 0) first_add_ns_.store(now_ns, std::memory_order_relaxed);
   const std::int64_t epoch = now_ns / kSlotNs;
   Slot& s = slots_[static_cast<std::size_t>(epoch % kSlots)];
   if (s.epoch.load(std::memory_order_relaxed) != epoch) {
@@ -12,7 +15,7 @@ void RecentHistogram::add(std::int64_t value_ns, std::int64_t now_ns) {
   s.counts.add(value_ns);
 }
 
-JitterHistogram::Summary RecentHistogram::summary(std::int64_t now_ns) const {
+RecentHistogram::Summary RecentHistogram::summary(std::int64_t now_ns) const {
   const std::int64_t now_epoch = now_ns / kSlotNs;
   JitterHistogram::Counts c;
   for (const Slot& s : slots_) {
@@ -20,7 +23,14 @@ JitterHistogram::Summary RecentHistogram::summary(std::int64_t now_ns) const {
     // A writer a moment ahead of this thread's clock may be one slot on.
     if (e >= 0 && now_epoch - e < kSlots && e - now_epoch <= 1) s.counts.add_counts_to(c);
   }
-  return JitterHistogram::summarize(c);
+  Summary out;
+  out.counts = JitterHistogram::summarize(c);
+  const std::int64_t first = first_add_ns_.load(std::memory_order_relaxed);
+  if (first >= 0) {
+    const std::int64_t from = std::max((now_epoch - (kSlots - 1)) * kSlotNs, first);
+    out.seconds = static_cast<double>(std::max<std::int64_t>(now_ns - from, 0)) * 1e-9;
+  }
+  return out;
 }
 
 }  // namespace imufuse::daemon

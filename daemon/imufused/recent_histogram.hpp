@@ -4,11 +4,11 @@
 //
 // The window is kSlots slots of kSlotNs each, in a ring indexed by the
 // monotonic time. The one writer thread clears a slot when it enters it, so
-// no other thread ever writes one (clearing is ~2000 relaxed stores, every
-// 2 s: cheap enough for the real-time cycle). A reader takes the slots whose
-// time is inside the window, which is also how a stalled writer's counts age
-// out. A reader that meets a slot being cleared sees part of it cleared: a
-// statistic off by a moment, never a crash or a lock.
+// no other thread ever writes one (clearing is ~2000 relaxed stores, about
+// 1 us every 2 s: cheap enough for the real-time cycle, and no call). A reader
+// takes the slots whose time is inside the window, which is also how a
+// stalled writer's counts age out. A reader that meets a slot being cleared
+// sees part of it cleared: one reply off by a moment, never a crash or a lock.
 #pragma once
 
 #include <array>
@@ -23,13 +23,20 @@ class RecentHistogram {
  public:
   static constexpr int kSlots = 5;
   static constexpr std::int64_t kSlotNs = 2'000'000'000;
-  // Summaries cover the slot now being filled and the kSlots - 1 before it:
-  // the last 8 to 10 s.
+  // The most a summary covers: the slot now being filled and the kSlots - 1
+  // before it, so between 8 and 10 s.
   static constexpr double kWindowS = static_cast<double>(kSlots * kSlotNs) * 1e-9;
+
+  struct Summary {
+    JitterHistogram::Summary counts;
+    // The time the counts cover, up to now: from the start of the oldest slot
+    // in the window, or from the first add() when that came later.
+    double seconds = 0;
+  };
 
   // Only one thread may call add(); `now_ns` is CLOCK_MONOTONIC.
   void add(std::int64_t value_ns, std::int64_t now_ns);
-  JitterHistogram::Summary summary(std::int64_t now_ns) const;
+  Summary summary(std::int64_t now_ns) const;
 
  private:
   struct Slot {
@@ -37,6 +44,7 @@ class RecentHistogram {
     JitterHistogram counts;
   };
   std::array<Slot, kSlots> slots_{};
+  std::atomic<std::int64_t> first_add_ns_{-1};
 };
 
 }  // namespace imufuse::daemon

@@ -92,9 +92,9 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
         out.p50_ns = p.at("p50").get<std::int64_t>();
         out.p99_ns = p.at("p99").get<std::int64_t>();
         out.max_ns = p.at("max").get<std::int64_t>();
+        out.seconds = p.at("seconds").get<double>();
         return out;
       };
-      r.recent_window_s = rec->at("window_s").get<double>();
       r.recent_jitter = pct(rec->at("jitter_ns"));
       r.recent_latency = pct(rec->at("latency_ns"));
     } else {

@@ -28,15 +28,15 @@ void print_recent(const codec::StatusReport& r) {
   auto line = [&](const char* what, const codec::Percentiles& p, const char* of, const char* none) {
     std::printf("    %-8s  ", what);
     if (p.count == 0)
-      std::printf("%s\n", none);
+      std::printf("%s in the last %.1f s\n", none, p.seconds);
     else
-      std::printf("p50 %.1f µs, p99 %.1f µs, max %.1f µs over %llu %s\n", static_cast<double>(p.p50_ns) / 1000.0,
-                  static_cast<double>(p.p99_ns) / 1000.0, static_cast<double>(p.max_ns) / 1000.0,
-                  static_cast<unsigned long long>(p.count), of);
+      std::printf("p50 %.1f µs, p99 %.1f µs, max %.1f µs over %llu %s in the last %.1f s\n",
+                  static_cast<double>(p.p50_ns) / 1000.0, static_cast<double>(p.p99_ns) / 1000.0,
+                  static_cast<double>(p.max_ns) / 1000.0, static_cast<unsigned long long>(p.count), of, p.seconds);
   };
-  std::printf("  last %g s\n", r.recent_window_s);
-  line("jitter", r.recent_jitter, "cycles", "no cycle in this time: is acquisition stalled?");
-  line("latency", r.recent_latency, "samples", "no sample sent in this time");
+  std::printf("  recent\n");
+  line("jitter", r.recent_jitter, "cycles", "no cycle (is acquisition stalled?)");
+  line("latency", r.recent_latency, "samples", "no sample sent");
 }
 
 void print_report(const DaemonClient& client, const codec::StatusReport& r) {

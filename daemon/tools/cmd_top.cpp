@@ -135,7 +135,7 @@ void fused_row(std::string& out, const char* label, const codec::DecodedSample& 
 void timing_row(std::string& out, const codec::StatusReport& r) {
   auto us = [](std::int64_t ns) { return static_cast<double>(ns) / 1000.0; };
   if (r.recent_known) {
-    appendf(out, "  timing       last %g s: cycle jitter p99 ", r.recent_window_s);
+    appendf(out, "  timing       last %.0f s: cycle jitter p99 ", r.recent_jitter.seconds);
     if (r.recent_jitter.count) appendf(out, "%.1f µs", us(r.recent_jitter.p99_ns));
     else out += "- (no cycle: stalled?)";
     out += ", sample to clients p99 ";

@@ -284,8 +284,9 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   const Result h = run(d, {"status", "--socket", daemon->socket_path()});
   ASSERT_EQ(h.status, 0) << h.err;
   for (const char* want : {"backend     sim", "rate        ", " Hz", "samples", "overruns", "jitter      p50 ",
-                           "µs, p99 ", "latency     p50 ", "(since start", "  last 10 s\n",
-                           "    jitter    p50 ", " cycles\n", "    latency   p50 ", " samples\n", "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
+                           "µs, p99 ", "latency     p50 ", "(since start", "  recent\n",
+                           "    jitter    p50 ", " cycles in the last ", "    latency   p50 ", " samples in the last ",
+                           "clients     1", "dropped     0", "bandwidth   gyro 10 Hz, accel 10 Hz",
                            "decimate    1", "sensors     4, 4 in use", "mpu9150", "nack 0"})
     EXPECT_NE(h.out.find(want), std::string::npos) << "no '" << want << "' in\n" << h.out;
 
@@ -297,11 +298,15 @@ TEST(ClientCommands, StatusIsReadableAndJsonIsTheDaemonsLine) {
   EXPECT_NEAR(s["rate"].get<double>(), 200.0, 10.0);
   EXPECT_EQ(s["backend"], "sim");
   EXPECT_EQ(s["sensors"].size(), 4u);
-  // Younger than the window: every cycle so far is in the recent figures.
-  EXPECT_EQ(s["recent"]["window_s"], 10.0);
-  const auto recent_cycles = s["recent"]["jitter_ns"]["count"].get<std::uint64_t>();
+  // Younger than 8 s, the least the recent window holds: it covers the
+  // daemon's life, and every cycle so far is in it. Cycles not yet published
+  // (at most the 512 of the hand-off queue) are not in `samples`.
+  const json& rj = s["recent"]["jitter_ns"];
+  ASSERT_LT(s["uptime_s"].get<double>(), 8.0) << "the test itself took too long to get here";
+  EXPECT_NEAR(rj["seconds"].get<double>(), s["uptime_s"].get<double>(), 0.5);
+  const auto recent_cycles = rj["count"].get<std::uint64_t>();
   EXPECT_GE(recent_cycles, 200u);
-  EXPECT_LE(recent_cycles, s["samples"].get<std::uint64_t>() + 50);
+  EXPECT_LE(recent_cycles, s["samples"].get<std::uint64_t>() + 512 + 50);
 }
 
 // A protocol-1.0 daemon, which predates latency_ns: one connection, the
@@ -500,7 +505,7 @@ TEST(ClientCommands, TopShowsRatesSensorsFusedValuesAndResiduals) {
   EXPECT_EQ(r.out.find('\x1b'), std::string::npos);  // --once: a plain frame
   for (const char* want : {"stream rate  ", "sim backend", "in use       0 1 2 3   (4 of 4 sensors)", "gyro deg/s",
                            "gyro rad/s", "accel m/s^2", "residuals: sensor - fused", "drops",
-                           "timing       last 10 s: cycle jitter p99 ", "sample to clients p99 "})
+                           "timing       last ", " s: cycle jitter p99 ", "sample to clients p99 "})
     EXPECT_NE(r.out.find(want), std::string::npos) << "no '" << want << "' in\n" << r.out;
   int sensor_rows = 0;
   for (const std::string& line : lines_of(r.out)) {

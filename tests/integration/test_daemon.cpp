@@ -192,8 +192,11 @@ TEST(Daemon, StatusReportsTheDaemonsShareOfTheLatency) {
   // (5 ms at 200 Hz) even on a loaded machine: 100 ms means it is not
   // measuring from the sample's own t_ns.
   EXPECT_LT(p50, 100000000);
-  // The daemon is younger than the recent window, so that holds every sample
-  // sent so far: at least the 200 this client read, and the same max.
+  // The daemon is younger than 8 s, the least the recent window holds, so
+  // that holds every sample sent so far: at least the 200 this client read,
+  // and the same percentiles (both are kept by the I/O thread, which also
+  // answers this status).
+  ASSERT_LT(status["uptime_s"].get<double>(), 8.0) << "the test itself took too long to get here";
   const json recent = status["recent"]["latency_ns"];
   EXPECT_GE(recent["count"].get<std::int64_t>(), 200);
   EXPECT_EQ(recent["max"], lat["max"]);

@@ -134,9 +134,10 @@ TEST(AcquisitionLoop, HandsOffInOrderAtTheRateAndTakesRetunes) {
   EXPECT_EQ(j.count, loop.stats().cycles.load());
   EXPECT_LE(j.p50_ns, j.p99_ns);
   EXPECT_LE(j.p99_ns, j.max_ns);
-  // The run is shorter than the recent window: the same cycles went into it.
+  // The run is far shorter than 8 s, the least the recent window holds: the
+  // same cycles went into it.
   const auto recent =
-      loop.stats().recent_jitter.summary(static_cast<std::int64_t>(imufuse::drivers::monotonic_ns()));
+      loop.stats().recent_jitter.summary(static_cast<std::int64_t>(imufuse::drivers::monotonic_ns())).counts;
   EXPECT_EQ(recent.count, j.count);
   EXPECT_EQ(recent.max_ns, j.max_ns);
 }

@@ -32,9 +32,8 @@ TEST(ClientStatus, ReadsBackWhatTheDaemonEncodes) {
   r.latency_p50_ns = 40000;
   r.latency_p99_ns = 210000;
   r.latency_max_ns = 3'000'000;
-  r.recent_window_s = 10;
-  r.recent_jitter = {9998, 2000, 30000, 95000};
-  r.recent_latency = {9990, 41000, 120000, 260000};
+  r.recent_jitter = {9998, 2000, 30000, 95000, 9.25};
+  r.recent_latency = {9990, 41000, 120000, 260000, 9.0};
   r.backend = "sim";
   r.sensors.push_back({0, "mpu9150", true, {{"nack", 2}}});
   std::string line;
@@ -47,11 +46,12 @@ TEST(ClientStatus, ReadsBackWhatTheDaemonEncodes) {
   EXPECT_TRUE(back.latency_known);
   EXPECT_EQ(back.latency_p99_ns, 210000);
   ASSERT_TRUE(back.recent_known);
-  EXPECT_DOUBLE_EQ(back.recent_window_s, 10);
   EXPECT_EQ(back.recent_jitter.count, 9998u);
   EXPECT_EQ(back.recent_jitter.p50_ns, 2000);
   EXPECT_EQ(back.recent_jitter.p99_ns, 30000);
   EXPECT_EQ(back.recent_jitter.max_ns, 95000);
+  EXPECT_DOUBLE_EQ(back.recent_jitter.seconds, 9.25);
+  EXPECT_DOUBLE_EQ(back.recent_latency.seconds, 9.0);
   EXPECT_EQ(back.recent_latency.count, 9990u);
   EXPECT_EQ(back.recent_latency.p99_ns, 120000);
   EXPECT_EQ(back.recent_latency.max_ns, 260000);
@@ -80,6 +80,6 @@ TEST(ClientStatus, AProtocol10DaemonHasNeither) {
 TEST(ClientStatus, AMalformedRecentBlockIsAnError) {
   codec::StatusReport r;
   std::string err;
-  EXPECT_FALSE(tools::parse_status(status_line(R"(,"recent":{"window_s":10,"jitter_ns":{"p50":1}})"), r, err));
+  EXPECT_FALSE(tools::parse_status(status_line(R"(,"recent":{"jitter_ns":{"p50":1},"latency_ns":{}})"), r, err));
   EXPECT_NE(err.find("STATUS"), std::string::npos) << err;
 }

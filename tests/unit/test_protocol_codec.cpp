@@ -335,9 +335,8 @@ TEST(ProtocolJson, Status) {
   r.latency_p50_ns = 61000;
   r.latency_p99_ns = 240000;
   r.latency_max_ns = 2100000;
-  r.recent_window_s = 10;
-  r.recent_jitter = {2000, 1100, 9000, 31000};
-  r.recent_latency = {2000, 60000, 150000, 420000};
+  r.recent_jitter = {2000, 1100, 9000, 31000, 9.5};
+  r.recent_latency = {1990, 60000, 150000, 420000, 9.5};
   r.clients = 2;
   r.dropped = 17;
   r.uptime_s = 5242.88;
@@ -355,8 +354,8 @@ TEST(ProtocolJson, Status) {
   EXPECT_EQ(j["overruns"], 3);
   EXPECT_EQ(j["jitter_ns"], json::parse(R"({"p50":1200,"p99":45000,"max":250000})"));
   EXPECT_EQ(j["latency_ns"], json::parse(R"({"p50":61000,"p99":240000,"max":2100000})"));
-  EXPECT_EQ(j["recent"], json::parse(R"({"window_s":10.0,"jitter_ns":{"p50":1100,"p99":9000,"max":31000,"count":2000},)"
-                                     R"("latency_ns":{"p50":60000,"p99":150000,"max":420000,"count":2000}})"));
+  EXPECT_EQ(j["recent"], json::parse(R"({"jitter_ns":{"p50":1100,"p99":9000,"max":31000,"count":2000,"seconds":9.5},)"
+                                     R"("latency_ns":{"p50":60000,"p99":150000,"max":420000,"count":1990,"seconds":9.5}})"));
   EXPECT_EQ(j["clients"], 2);
   EXPECT_EQ(j["dropped"], 17);
   EXPECT_EQ(j["uptime_s"], 5242.88);
