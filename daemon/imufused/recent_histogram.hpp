@@ -22,10 +22,9 @@ namespace imufuse::daemon {
 class RecentHistogram {
  public:
   static constexpr int kSlots = 5;
+  // A summary covers the slot now being filled and the kSlots - 1 before
+  // it: between 8 and 10 s.
   static constexpr std::int64_t kSlotNs = 2'000'000'000;
-  // The most a summary covers: the slot now being filled and the kSlots - 1
-  // before it, so between 8 and 10 s.
-  static constexpr double kWindowS = static_cast<double>(kSlots * kSlotNs) * 1e-9;
 
   struct Summary {
     JitterHistogram::Summary counts;

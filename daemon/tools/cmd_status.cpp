@@ -19,6 +19,8 @@ constexpr const char* kSynopsis =
     "dropped for slow ones, the filter settings and each sensor's counters.\n"
     "--json prints the daemon's STATUS message as it is (docs/protocol.md).";
 
+double us(std::int64_t ns) { return static_cast<double>(ns) / 1000.0; }
+
 // The lifetime figures above keep an old bad minute; these are the last seconds.
 void print_recent(const codec::StatusReport& r) {
   if (!r.recent_known) {
@@ -30,9 +32,8 @@ void print_recent(const codec::StatusReport& r) {
     if (p.count == 0)
       std::printf("%s in the last %.1f s\n", none, p.seconds);
     else
-      std::printf("p50 %.1f µs, p99 %.1f µs, max %.1f µs over %llu %s in the last %.1f s\n",
-                  static_cast<double>(p.p50_ns) / 1000.0, static_cast<double>(p.p99_ns) / 1000.0,
-                  static_cast<double>(p.max_ns) / 1000.0, static_cast<unsigned long long>(p.count), of, p.seconds);
+      std::printf("p50 %.1f µs, p99 %.1f µs, max %.1f µs over %llu %s in the last %.1f s\n", us(p.p50_ns),
+                  us(p.p99_ns), us(p.max_ns), static_cast<unsigned long long>(p.count), of, p.seconds);
   };
   std::printf("  recent\n");
   line("jitter", r.recent_jitter, "cycles", "no cycle (is acquisition stalled?)");
@@ -40,7 +41,6 @@ void print_recent(const codec::StatusReport& r) {
 }
 
 void print_report(const DaemonClient& client, const codec::StatusReport& r) {
-  auto us = [](std::int64_t ns) { return static_cast<double>(ns) / 1000.0; };
   std::size_t in_use = 0;
   for (const auto& s : r.sensors) in_use += s.in_use;
   std::printf("imufused %s on %s\n", client.version().release.c_str(), client.socket_path().c_str());
