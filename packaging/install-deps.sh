@@ -1,5 +1,8 @@
 #!/bin/sh
 # Installs every package needed to build and test imufuse on Debian 12.
+# The last line is for the guest of the real-kernel tests (tests/vm/): qemu, the
+# guest's busybox, and what builds its two out-of-tree modules against the
+# kernel headers that tests/vm/build-guest.sh downloads into the build tree.
 # Idempotent: prints nothing and touches nothing when all are present.
 set -eu
 
@@ -13,6 +16,7 @@ PACKAGES="
   libcairo2-dev
   sigrok-cli
   debhelper dpkg-dev build-essential fakeroot lintian systemd man-db
+  qemu-system-x86 busybox-static cpio xz-utils kmod patch gcc-12
 "
 
 missing=""

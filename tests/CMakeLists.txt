@@ -33,6 +33,7 @@ if(IMUFUSE_INTEGRATION_TESTS)
 endif()
 
 add_subdirectory(drivers)
+add_subdirectory(vm)
 
 if(IMUFUSE_BUILD_BENCHMARKS)
   add_subdirectory(bench)

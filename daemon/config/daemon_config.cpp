@@ -245,6 +245,7 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
       gs.lines("int", c.gpio.int_lines);
       gs.boolean("bias_pull_up", c.gpio.bias_pull_up);
       gs.number("clock_hz", c.gpio.clock_hz, 1000, 1e6);
+      gs.number("stretch_timeout", c.gpio.stretch_timeout_s, 1e-5, 10);
       if (!c.gpio.sda.empty() && c.gpio.scl.size() != 1 && c.gpio.scl.size() != c.gpio.sda.size())
         gs.fail("scl", "give one shared SCL line or one per SDA line");
       gs.finish();

@@ -30,6 +30,7 @@ struct GpioConfig {
   std::vector<unsigned> int_lines; // optional data-ready lines, one per sensor
   bool bias_pull_up = true;
   double clock_hz = 400000;
+  double stretch_timeout_s = 0.001;  // longest a device may hold SCL low
 };
 
 // [acquisition.sim]: the simulated array's motion and faults (and a stall, to

@@ -100,7 +100,8 @@ std::size_t DriverSource::Impl::open_gpio() {
     }
     fail(key + ": " + r.message);
   }
-  const auto timing = drv::BitBangTiming::for_rate(static_cast<std::uint32_t>(g.clock_hz));
+  auto timing = drv::BitBangTiming::for_rate(static_cast<std::uint32_t>(g.clock_hz));
+  timing.stretch_timeout_ns = static_cast<std::uint64_t>(g.stretch_timeout_s * 1e9);
   gpio_bus = std::make_unique<drv::BitBangBus<drv::GpiodLinePort>>(*gpio_port, timing);
   bus = gpio_bus.get();
   for (std::size_t b = 0; b < g.sda.size(); ++b) {

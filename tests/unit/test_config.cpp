@@ -149,3 +149,12 @@ TEST(Config, CorrelationBuildsAFullCovariance) {
   EXPECT_DOUBLE_EQ(p.covariance[0][0 * 4 + 1], 0.3 * n0 * n1);
   EXPECT_DOUBLE_EQ(p.covariance[0][0], n0 * n0);
 }
+
+TEST(Config, StretchTimeoutIsSecondsWithinItsRange) {
+  const std::string gpio = "[acquisition.gpio]\nscl = [1]\nsda = [2]\n";
+  EXPECT_DOUBLE_EQ(parse_config(gpio, "t.conf").gpio.stretch_timeout_s, 0.001) << "the default";
+  EXPECT_DOUBLE_EQ(parse_config(gpio + "stretch_timeout = 2.5\n", "t.conf").gpio.stretch_timeout_s, 2.5);
+  EXPECT_EQ(error_of(gpio + "stretch_timeout = 0\n").rfind("test.conf:4:19: acquisition.gpio.stretch_timeout:", 0), 0u)
+      << error_of(gpio + "stretch_timeout = 0\n");
+  EXPECT_NE(error_of(gpio + "stretch_timeout = 11\n"), "");
+}
