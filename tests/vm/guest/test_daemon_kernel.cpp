@@ -164,5 +164,37 @@ TEST(Daemon, I2cDevBackendOnFourStubAdaptersServesTheirRegisters) {
   unload_module("imufuse_i2c_stub");
 }
 
+// `imufuse probe` brings the same adapters up with its own opener.
+TEST(Daemon, ProbeI2cBackendReadsTheStubAdapters) {
+  load_module("imufuse_i2c_stub", "adapters=4");
+  const auto devs = adapters_named("imufuse-i2c-stub ");
+  ASSERT_EQ(devs.size(), 4U);
+  {
+    StubFeeder feeder(devs);
+    std::string list;
+    for (const auto& d : devs) list += (list.empty() ? "" : ",") + d;
+    int status = -1;
+    const std::string out =
+        run_output("timeout 60 " + guest_binary("imufuse") + " probe --backend i2c:" + list + " --samples 3 2>&1", &status);
+    EXPECT_EQ(status, 0) << out;
+    EXPECT_NE(out.find("sample 2: skew"), std::string::npos) << out;
+    EXPECT_NE(out.find("over 4 sensors"), std::string::npos) << out;
+    EXPECT_NE(out.find("worst start skew between adapters"), std::string::npos) << out;
+    for (int b = 0; b < 4; ++b) {
+      // The probe prints gyro in rad/s with five decimals: bus b's x axis.
+      const double gx = (bus_counts(b, 0).gyro[0] + 0.5) * kGyroPerLsb;
+      char lo[32], hi[32];
+      std::snprintf(lo, sizeof lo, "gyro %+.5f", gx - 0.5 * kGyroPerLsb);
+      std::snprintf(hi, sizeof hi, "gyro %+.5f", gx + 0.5 * kGyroPerLsb);
+      const std::string bus = "  bus " + std::to_string(b) + ": t ";
+      const auto at = out.find(bus);
+      ASSERT_NE(at, std::string::npos) << out;
+      const std::string line = out.substr(at, out.find('\n', at) - at);
+      EXPECT_TRUE(line.find(lo) != std::string::npos || line.find(hi) != std::string::npos) << line << " vs " << lo;
+    }
+  }
+  unload_module("imufuse_i2c_stub");
+}
+
 }  // namespace
 }  // namespace imufuse::vmtest
