@@ -40,3 +40,8 @@ foreach(group IN LISTS IMUFUSE_VM_GROUPS)
   set_tests_properties(vm.${group} PROPERTIES LABELS vm FIXTURES_REQUIRED vm_guest RUN_SERIAL TRUE
                        TIMEOUT 180 SKIP_RETURN_CODE 77)
 endforeach()
+
+# The runner itself: a kernel panic and a hang fail a run.
+add_test(NAME vm.harness COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check-harness.sh ${IMUFUSE_VM_CACHE}/guest)
+set_tests_properties(vm.harness PROPERTIES LABELS vm FIXTURES_REQUIRED vm_guest RUN_SERIAL TRUE
+                     TIMEOUT 120 SKIP_RETURN_CODE 77)

@@ -54,8 +54,14 @@ status=${PIPESTATUS[0]}
 elapsed=$(( $(date +%s) - start ))
 
 result=$(sed -n 's/.*IMUFUSE-VM-END rc=\([0-9]*\).*/\1/p' "$log" | tail -1)
+# A filter that selects nothing passes in gtest; here it is a failure.
+ran=$(sed -n 's/^\[==========\] \([0-9]*\) tests\{0,1\} from .* ran\..*/\1/p' "$log" | tail -1)
+if [ "$status" = 33 ] && [ "${ran:-0}" -eq 0 ]; then
+  echo "vm: FAILED: no guest test matches '$filter'" >&2
+  exit 1
+fi
 case "$status" in
-  33) [ "$result" = 0 ] && { echo "vm: passed in ${elapsed}s ($accel, $(cat "$guest/kernel-version"))"; exit 0; }
+  33) [ "$result" = 0 ] && { echo "vm: $ran tests passed in ${elapsed}s ($accel, $(cat "$guest/kernel-version"))"; exit 0; }
       echo "vm: error: qemu reported success but the console has no passing result line" >&2 ;;
   35) echo "vm: FAILED: the guest tests failed (rc=${result:-?}) after ${elapsed}s" >&2 ;;
   124|137) echo "vm: FAILED: the guest hung: no result within ${seconds}s" >&2 ;;
