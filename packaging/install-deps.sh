@@ -2,7 +2,8 @@
 # Installs every package needed to build and test imufuse on Debian 12.
 # The last line is for the guest of the real-kernel tests (tests/vm/): qemu, the
 # guest's busybox, and what builds its two out-of-tree modules against the
-# kernel headers that tests/vm/build-guest.sh downloads into the build tree.
+# kernel headers that tests/vm/build-guest.sh downloads into the build tree;
+# clang and its runtime build the libFuzzer targets (tests/fuzz/).
 # Idempotent: prints nothing and touches nothing when all are present.
 set -eu
 
@@ -17,6 +18,7 @@ PACKAGES="
   sigrok-cli
   debhelper dpkg-dev build-essential fakeroot lintian systemd man-db
   qemu-system-x86 busybox-static cpio xz-utils kmod patch gcc-12
+  clang libclang-rt-dev
 "
 
 missing=""

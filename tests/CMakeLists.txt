@@ -34,6 +34,9 @@ endif()
 
 add_subdirectory(drivers)
 add_subdirectory(vm)
+if(IMUFUSE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(IMUFUSE_BUILD_BENCHMARKS)
   add_subdirectory(bench)

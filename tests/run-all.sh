@@ -3,8 +3,9 @@
 #   1. the fusion library alone with -fno-exceptions -fno-rtti (the firmware's view of it);
 #   2. the main build (RelWithDebInfo, -Wall -Wextra -Werror) and every ctest test;
 #   3. an ASan+UBSan build running the unit, integration and driver tests;
-#   4. a TSan build running the daemon, client and driver tests (the threaded code).
-# BUILD_ROOT picks where the build trees go (default ./build); SANITIZERS=0 skips 3 and 4.
+#   4. a TSan build running the daemon, client and driver tests (the threaded code);
+#   5. the libFuzzer targets (clang), each for FUZZ_SECONDS (default 60).
+# BUILD_ROOT picks where the build trees go (default ./build); SANITIZERS=0 skips 3 to 5.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=${BUILD_ROOT:-build}
@@ -44,5 +45,8 @@ if [ "$sanitizers" = 1 ]; then
   step "TSan tests (threads: daemon, clients, /dev/i2c-N workers)"
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
     ctest --test-dir "$root/tsan" --output-on-failure -j "$jobs" -L 'integration|drivers'
+
+  step "fuzzing (libFuzzer with ASan+UBSan, ${FUZZ_SECONDS:-60} s a target)"
+  JOBS=$jobs bash tests/fuzz/run-fuzzers.sh "$root/fuzz" "${FUZZ_SECONDS:-60}"
 fi
 step "all passed"
