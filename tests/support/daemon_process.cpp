@@ -62,6 +62,10 @@ DaemonProcess::DaemonProcess(const std::string& binary, std::vector<std::string>
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  // No destructor runs for a throwing constructor: end the child here.
+  ::kill(pid_, SIGKILL);
+  ::waitpid(pid_, nullptr, 0);
+  exited_ = true;
   throw std::runtime_error("imufused did not open its socket: " + log());
 }
 

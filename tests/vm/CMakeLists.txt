@@ -14,19 +14,15 @@ imufuse_warnings(imufuse_vm_tests)
 
 # The wire-level MPU slaves on gpio-sim lines, as a program of its own so that
 # the daemon's gpio backend can be run against it.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/guest/wire_slave_main.cpp)  # TEMP: until the slave lands
 add_executable(imufuse_vm_wire_slave ${CMAKE_CURRENT_SOURCE_DIR}/guest/wire_slave_main.cpp
                ${CMAKE_CURRENT_SOURCE_DIR}/guest/gpio_sim_wire_slave.cpp ${CMAKE_CURRENT_SOURCE_DIR}/guest/gpio_sim_chip.cpp)
 target_link_libraries(imufuse_vm_wire_slave PRIVATE imufuse_drivers)
 target_include_directories(imufuse_vm_wire_slave PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/guest)
 imufuse_warnings(imufuse_vm_wire_slave)
-endif()
 
 set(IMUFUSE_VM_CACHE ${CMAKE_CURRENT_BINARY_DIR}/cache)
-set(IMUFUSE_VM_BINARIES $<TARGET_FILE:imufuse_vm_tests> $<TARGET_FILE:imufused> $<TARGET_FILE:imufuse>)
-if(TARGET imufuse_vm_wire_slave)
-  list(APPEND IMUFUSE_VM_BINARIES $<TARGET_FILE:imufuse_vm_wire_slave>)
-endif()
+set(IMUFUSE_VM_BINARIES $<TARGET_FILE:imufuse_vm_tests> $<TARGET_FILE:imufuse_vm_wire_slave>
+    $<TARGET_FILE:imufused> $<TARGET_FILE:imufuse>)
 
 add_test(NAME vm.image
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/build-guest.sh ${IMUFUSE_VM_CACHE} ${IMUFUSE_VM_BINARIES})

@@ -9,13 +9,14 @@ guest=${1:?usage: check-harness.sh GUEST_DIR}
 command -v qemu-system-x86_64 >/dev/null || { bash "$here/run-guest.sh" "$guest" x 1; exit $?; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+probe=$(dirname "$(readlink -f "$guest")")/kvm-probe
+[ -f "$probe" ] && cp "$probe" "$work/"
 
 boot_with_init() {  # NAME SCRIPT SECONDS -> run-guest's output in $work/NAME.log, its status echoed
   local dir=$work/$1
   mkdir -p "$dir/root"
   ln -s "$(readlink -f "$guest/vmlinux")" "$dir/vmlinux"
   cp "$guest/kernel-version" "$dir/"
-  [ -f "$guest/kvm-probe" ] && cp "$guest/kvm-probe" "$dir/"
   printf '#!/bin/busybox sh\n/bin/busybox --install -s /bin\nmount -t proc proc /proc\nmount -t sysfs sys /sys\nmount -t devtmpfs dev /dev\n%s\n' "$2" >"$dir/root/init"
   chmod 755 "$dir/root/init"
   cp "$guest/initrd" "$dir/initrd"

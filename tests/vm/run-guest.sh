@@ -25,19 +25,21 @@ fi
 [ -f "$guest/vmlinux" ] && [ -f "$guest/initrd" ] || { echo "vm: error: no guest in $guest (the vm.image test builds it)" >&2; exit 1; }
 
 # KVM when it really works here (a nested /dev/kvm can exist and hang); the
-# probe's answer is kept beside the guest.
+# probe's answer is a fact of this host, kept beside the guest's directory so
+# that a rebuilt guest does not probe again.
 accel=tcg
+probe=$(dirname "$(readlink -f "$guest")")/kvm-probe
 if [ -w /dev/kvm ] && [ "${IMUFUSE_VM_ACCEL:-}" != tcg ]; then
-  if [ ! -f "$guest/kvm-probe" ]; then
+  if [ ! -f "$probe" ]; then
     if timeout 15 "$qemu" -accel kvm -cpu host -m 256 -nographic -no-reboot -kernel "$guest/vmlinux" \
          -append "console=ttyS0 panic=-1 init=/nonexistent" -nodefaults -serial stdio 2>/dev/null |
        grep -q 'Kernel panic\|No working init'; then
-      echo kvm >"$guest/kvm-probe"
+      echo kvm >"$probe"
     else
-      echo tcg >"$guest/kvm-probe"
+      echo tcg >"$probe"
     fi
   fi
-  accel=$(cat "$guest/kvm-probe")
+  accel=$(cat "$probe")
 fi
 cpu=max
 [ "$accel" = kvm ] && cpu=host

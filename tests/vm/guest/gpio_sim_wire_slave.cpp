@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <glob.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/eventfd.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -16,7 +18,6 @@
 #include <string_view>
 #include <system_error>
 
-#include "gpio_sim_chip.hpp"
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "imufuse/drivers/parallel_bus.hpp"
 #include "imufuse/drivers/sim/i2c_wire_slave.hpp"
@@ -26,6 +27,9 @@ namespace imufuse::vmtest {
 namespace {
 
 constexpr const char* kTracing = "/sys/kernel/tracing";
+// Above imufused's default realtime.priority (50): a real-time master on the
+// reader's CPU is preempted too.
+constexpr int kReaderPriority = 90;
 
 std::runtime_error os_error(const std::string& what, int err) {
   return std::runtime_error(what + ": " + std::strerror(err));
@@ -76,22 +80,23 @@ bool parse_unsigned(std::string_view& s, unsigned& out) {
 
 // ---- where the lines are -----------------------------------------------------
 
-GpioSimLines GpioSimLines::of(const GpioSimChip& chip) { return find(chip.chip_name()); }
-
 GpioSimLines GpioSimLines::find(const std::string& name_or_label) {
   std::string want = name_or_label;
   if (want.rfind("/dev/", 0) == 0) want.erase(0, 5);
-  for (const std::string& dir : glob_all("/sys/bus/platform/devices/gpio-sim.*/gpiochip*")) {
-    const auto legacy = glob_all(dir + "/gpio/gpiochip*");  // the sysfs class dir: base and label
-    if (legacy.empty()) continue;
+  for (const std::string& dev : glob_all("/sys/devices/platform/gpio-sim.*")) {
+    // One bank per device, as GpioSimChip makes them: its chip device and,
+    // beside it, the legacy sysfs class dir with the label and the base.
+    const auto chips = glob_all(dev + "/gpiochip*");
+    const auto legacy = glob_all(dev + "/gpio/gpiochip*");
+    if (chips.size() != 1 || legacy.size() != 1) continue;
     GpioSimLines lines;
-    lines.chip_name = dir.substr(dir.rfind('/') + 1);
+    lines.chip_name = chips[0].substr(chips[0].rfind('/') + 1);
     if (want != lines.chip_name && want != read_line(legacy[0] + "/label")) continue;
-    lines.sysfs_dir = dir;
+    lines.sysfs_dir = chips[0];
     lines.base = static_cast<unsigned>(std::stoul(read_line(legacy[0] + "/base")));
     return lines;
   }
-  throw std::runtime_error("no gpio-sim chip named or labelled '" + name_or_label + "'");
+  throw std::runtime_error("no single-bank gpio-sim chip named or labelled '" + name_or_label + "'");
 }
 
 std::string GpioSimLines::attribute_path(unsigned line, const std::string& attr) const {
@@ -100,7 +105,7 @@ std::string GpioSimLines::attribute_path(unsigned line, const std::string& attr)
 
 SimLinePull::SimLinePull(const GpioSimLines& lines, unsigned line) : path_(lines.attribute_path(line, "pull")) {
   fd_ = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
-  if (fd_ < 0) throw os_error("cannot open " + path_ + " (line " + std::to_string(line) + " of " + lines.chip_name + ")", errno);
+  if (fd_ < 0) throw os_error("cannot open " + path_, errno);
 }
 
 SimLinePull::~SimLinePull() {
@@ -138,8 +143,9 @@ struct GpioSimWireSlave::Bus {
   bool addressed = false;   // this device ACKed the address
   bool master_ack = false;  // the master ACKed the read byte that just ended
   bool may_stop = false;    // this byte's first rise may be a STOP or a repeated START
-  bool awaiting_sample = false;  // the next read of SCL is the master's sample of the last rise
+  bool awaiting_sample = false;  // the master has not yet sampled the last rise
   bool slave_bit = false;        // the slave drives the bit of the last rise
+  bool pending_gate = false;     // gate once the master moves on from this high
 };
 
 GpioSimWireSlave::GpioSimWireSlave(GpioSimLines lines, WireSlaveConfig config)
@@ -156,9 +162,7 @@ GpioSimWireSlave::GpioSimWireSlave(GpioSimLines lines, WireSlaveConfig config)
   line_.resize(top + 1);
   for (std::size_t b = 0; b < sda.size(); ++b) {
     for (unsigned l : {scl[b], sda[b]}) {
-      if (line_[l].bus >= 0) {
-        throw std::invalid_argument("line " + std::to_string(l) + " is used twice");
-      }
+      if (line_[l].bus >= 0) throw std::invalid_argument("line " + std::to_string(l) + " is used twice");
       line_[l].bus = static_cast<int>(b);
       line_[l].scl = l == scl[b];
     }
@@ -170,10 +174,12 @@ GpioSimWireSlave::GpioSimWireSlave(GpioSimLines lines, WireSlaveConfig config)
       continue;
     }
     buses_[b] = std::make_unique<Bus>(lines_, scl[b], sda[b], config_);
+    ++device_count_;
     if (config_.data) {
       buses_[b]->mpu.set_data_source([f = config_.data, b](std::uint64_t i) { return f(b, i); });
     }
   }
+  if (!device_count_) throw std::invalid_argument("no bus has a device");
 }
 
 GpioSimWireSlave::~GpioSimWireSlave() {
@@ -185,23 +191,46 @@ GpioSimWireSlave::~GpioSimWireSlave() {
 
 // ---- the trace instance ------------------------------------------------------
 
+// An instance of our own: its buffer, filters and options leave the global
+// trace alone. It outlives the slaves, recording off, for the next ones on the
+// chip: under TCG making one takes a second (a directory per kernel event),
+// turning an event on or off patches kernel text, and a new clock or filter
+// waits for RCU. So a setting is written only when it differs. Returns the
+// instance's trace_pipe, non-blocking.
+int GpioSimWireSlave::make_instance(const std::string& dir, const char* buffer_kb, const std::string& directions,
+                                    const std::string& reads) {
+  struct stat st{};
+  if (::stat(dir.c_str(), &st) != 0 && ::mkdir(dir.c_str(), 0755) != 0) throw os_error("cannot create " + dir, errno);
+  const auto set = [](const std::string& path, const std::string& text) {
+    if (read_line(path) != text) write_file(path, text);
+  };
+  write_file(dir + "/tracing_on", "0");  // nothing recorded until the filters are right
+  set(dir + "/buffer_size_kb", buffer_kb);
+  // trace_pipe merges the CPUs' buffers by timestamp: the clock must agree across CPUs.
+  if (read_line(dir + "/trace_clock").find("[mono]") == std::string::npos) write_file(dir + "/trace_clock", "mono");
+  // Shorter lines, cheaper to format and to parse; the parser copes either way.
+  try {
+    set(dir + "/options/context-info", "0");
+  } catch (const std::exception&) {
+  }
+  const std::string events = dir + "/events/gpio/";
+  set(events + "gpio_direction/filter", directions.empty() ? "none" : directions);
+  set(events + "gpio_direction/enable", directions.empty() ? "0" : "1");
+  set(events + "gpio_value/filter", reads);
+  set(events + "gpio_value/enable", "1");
+  const int fd = ::open((dir + "/trace_pipe").c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw os_error("cannot open " + dir + "/trace_pipe", errno);
+  char buf[4096];
+  while (::read(fd, buf, sizeof buf) > 0) {  // what the slaves before left unread
+  }
+  write_file(dir + "/tracing_on", "1");
+  return fd;
+}
+
 void GpioSimWireSlave::set_up_trace() {
   struct stat st{};
   if (::stat((std::string(kTracing) + "/events/gpio").c_str(), &st) != 0) {
     throw std::runtime_error(std::string("no gpio trace events under ") + kTracing + " (tracefs not mounted?)");
-  }
-  // An instance of our own: its buffer, filters and options leave the global trace alone.
-  instance_ = std::string(kTracing) + "/instances/imufuse-wire-" + lines_.chip_name;
-  ::rmdir(instance_.c_str());  // left behind by a run that was killed
-  if (::mkdir(instance_.c_str(), 0755) != 0) throw os_error("cannot create " + instance_, errno);
-  // Ample: the master is gated to the slave's pace, so the backlog stays short.
-  write_file(instance_ + "/buffer_size_kb", "4096");
-  // trace_pipe merges the CPUs' buffers by timestamp: the clock must agree across CPUs.
-  write_file(instance_ + "/trace_clock", "mono");
-  // Shorter lines, cheaper to format and parse; the parser copes either way.
-  try {
-    write_file(instance_ + "/trace_options", "nocontext-info");
-  } catch (const std::exception&) {
   }
   std::vector<unsigned> all, scl;
   for (const auto& b : buses_) {
@@ -210,26 +239,31 @@ void GpioSimWireSlave::set_up_trace() {
     scl.push_back(lines_.base + b->scl);
   }
   // Every direction change is master intent; of the reads only SCL's matter (the gate).
-  write_file(instance_ + "/events/gpio/gpio_direction/filter", gpio_filter(all));
-  write_file(instance_ + "/events/gpio/gpio_value/filter", "get == 1 && (" + gpio_filter(scl) + ")");
-  write_file(instance_ + "/events/gpio/gpio_direction/enable", "1");
-  write_file(instance_ + "/events/gpio/gpio_value/enable", "1");
-  trace_fd_ = ::open((instance_ + "/trace_pipe").c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
-  if (trace_fd_ < 0) throw os_error("cannot open " + instance_ + "/trace_pipe", errno);
+  const std::string reads = "get == 1 && (" + gpio_filter(scl) + ")";
+  const std::string base = std::string(kTracing) + "/instances/imufuse-wire-" + lines_.chip_name;
+  // Ample: the master is gated to the slave's pace, so the backlog stays short.
+  trace_fd_ = make_instance(instances_.emplace_back(base), "1024", gpio_filter(all), reads);
+  // The doorbell: only the master's reads, where an answer is due, wake a pinned
+  // reader; woken by directions too, it would preempt each bulk set 8 times.
+  if (config_.cpu >= 0) bell_fd_ = make_instance(instances_.emplace_back(base + "-bell"), "64", "", reads);
 }
 
 void GpioSimWireSlave::tear_down_trace() {
-  if (trace_fd_ >= 0) ::close(trace_fd_);
-  trace_fd_ = -1;
-  if (!instance_.empty()) ::rmdir(instance_.c_str());
-  instance_.clear();
+  for (int* fd : {&trace_fd_, &bell_fd_}) {
+    if (*fd >= 0) ::close(*fd);
+    *fd = -1;
+  }
+  for (const std::string& dir : instances_) {
+    try {
+      write_file(dir + "/tracing_on", "0");
+    } catch (const std::exception&) {
+    }
+  }
+  instances_.clear();
 }
 
 void GpioSimWireSlave::start() {
   if (thread_.joinable()) return;
-  bool any = false;
-  for (const auto& b : buses_) any = any || b;
-  if (!any) throw std::invalid_argument("no bus has a device");
   set_up_trace();
   for (auto& b : buses_) {
     if (!b) continue;
@@ -240,6 +274,19 @@ void GpioSimWireSlave::start() {
   if (wake_fd_ < 0) throw os_error("eventfd", errno);
   stopping_ = false;
   thread_ = std::thread([this] { run(); });
+  if (config_.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(config_.cpu, &set);
+    sched_param param{};
+    param.sched_priority = kReaderPriority;
+    int err = pthread_setaffinity_np(thread_.native_handle(), sizeof set, &set);
+    if (!err) err = pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &param);
+    if (err) {
+      stop();
+      throw os_error("cannot run the reader on CPU " + std::to_string(config_.cpu) + " at SCHED_FIFO", err);
+    }
+  }
 }
 
 void GpioSimWireSlave::stop() {
@@ -262,25 +309,31 @@ void GpioSimWireSlave::stop() {
 
 void GpioSimWireSlave::run() {
   std::vector<char> buf(16384);
+  const bool pinned = config_.cpu >= 0;
   std::uint64_t last = drivers::monotonic_ns();
   try {
     while (!stopping_.load(std::memory_order_relaxed)) {
-      const ssize_t n = ::read(trace_fd_, buf.data(), buf.size());
-      if (n > 0) {
-        std::lock_guard lock(mutex_);
-        now_ns_ = drivers::monotonic_ns();
-        process(buf.data(), static_cast<std::size_t>(n));
-        if (!error_.empty()) break;
-        last = now_ns_;
-        continue;
+      // The bell first: a read logged after this is in the log read next,
+      // or rings again.
+      if (pinned) {
+        while (::read(bell_fd_, buf.data(), buf.size()) > 0) {
+        }
       }
-      if (n < 0 && errno != EAGAIN && errno != EINTR) throw os_error("reading " + instance_ + "/trace_pipe", errno);
-      // Spinning while the master is active: a sleeping reader wakes ~1 ms
-      // late under TCG, which only costs time while gated but is a whole
-      // byte at the first START after an idle spell.
-      if (drivers::monotonic_ns() - last < config_.spin_ns) continue;
-      pollfd fds[2] = {{trace_fd_, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
-      if (::poll(fds, 2, -1) < 0 && errno != EINTR) throw os_error("poll", errno);
+      ssize_t n;
+      while ((n = ::read(trace_fd_, buf.data(), buf.size())) > 0) {
+        std::lock_guard lock(mutex_);
+        process(buf.data(), static_cast<std::size_t>(n));
+        if (!error_.empty()) throw std::runtime_error(error_);
+        last = drivers::monotonic_ns();
+      }
+      if (n < 0 && errno != EAGAIN && errno != EINTR) throw os_error("reading the trace of " + lines_.chip_name, errno);
+      // Unpinned, spin while the master is active: a sleeping reader wakes a
+      // millisecond or more late under TCG. Pinned beside the master, sleep,
+      // or the master never runs; look anyway after a quiet spell, for the
+      // directions no read follows (the last STOP).
+      if (!pinned && drivers::monotonic_ns() - last < config_.spin_ns) continue;
+      pollfd fds[2] = {{pinned ? bell_fd_ : trace_fd_, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+      if (::poll(fds, 2, pinned ? 5 : -1) < 0 && errno != EINTR) throw os_error("poll", errno);
       last = drivers::monotonic_ns();
     }
   } catch (const std::exception& e) {
@@ -317,7 +370,9 @@ void GpioSimWireSlave::on_line(const char* begin, const char* end) {
     std::string_view rest = line.substr(at + kDirection.size());
     if (!parse_unsigned(rest, gpio)) return;
     ++stats_.events;
-    if (gpio >= lines_.base && gpio - lines_.base < line_.size()) on_direction(gpio - lines_.base, rest.rfind("in", 0) == 0);
+    if (gpio >= lines_.base && gpio - lines_.base < line_.size()) {
+      on_direction(gpio - lines_.base, rest.rfind("in", 0) == 0);
+    }
   } else if ((at = line.find(kValue)) != std::string_view::npos) {
     std::string_view rest = line.substr(at + kValue.size());
     if (!parse_unsigned(rest, gpio) || rest.rfind("get ", 0) != 0) return;
@@ -335,6 +390,7 @@ void GpioSimWireSlave::on_line(const char* begin, const char* end) {
 // ---- decoding the master -----------------------------------------------------
 
 void GpioSimWireSlave::on_direction(unsigned offset, bool in) {
+  if (!sample_.empty()) end_sample();
   Line& l = line_[offset];
   l.released = in;
   if (l.bus >= 0) feed(*buses_[static_cast<std::size_t>(l.bus)]);
@@ -343,6 +399,7 @@ void GpioSimWireSlave::on_direction(unsigned offset, bool in) {
 // The wire slave sees the master's intent ANDed with its own SDA, as on a
 // wire; the slave's SCL gate is no part of it, so no edge is moved or lost.
 void GpioSimWireSlave::feed(Bus& b) {
+  const std::uint64_t now = drivers::monotonic_ns();  // for the device's stretch faults only
   const bool scl = line_[b.scl].released;
   const bool master_sda = line_[b.sda].released;
   bool sda = master_sda && b.wire.sda_out();
@@ -351,11 +408,11 @@ void GpioSimWireSlave::feed(Bus& b) {
   const bool start = scl && b.fed_scl && b.fed_sda && !sda;
   const bool stop = scl && b.fed_scl && !b.fed_sda && sda;
   if (rise) on_rise(b, master_sda);
-  b.wire.on_lines(scl, sda, now_ns_);
+  b.wire.on_lines(scl, sda, now);
   // An ACK pulls the line the slave itself sees (SimWirePort::resolve does the same).
   for (int round = 0; round < 4 && (master_sda && b.wire.sda_out()) != sda; ++round) {
     sda = master_sda && b.wire.sda_out();
-    b.wire.on_lines(scl, sda, now_ns_);
+    b.wire.on_lines(scl, sda, now);
   }
   b.fed_scl = scl;
   b.fed_sda = sda;
@@ -373,6 +430,8 @@ void GpioSimWireSlave::feed(Bus& b) {
 void GpioSimWireSlave::on_rise(Bus& b, bool master_sda) {
   b.awaiting_sample = true;
   b.slave_bit = false;
+  b.pending_gate = false;
+  gated_since_rise_ = false;
   if (!b.in_txn) return;
   if (b.pos == 9) {
     // After a write byte's ACK or a NACKed read byte the master may stop.
@@ -385,13 +444,20 @@ void GpioSimWireSlave::on_rise(Bus& b, bool master_sda) {
   if (b.byte == 0 && b.pos == 8) b.reading = master_sda;
   if (b.byte == 0 && b.pos == 9) b.addressed = !b.wire.sda_out();  // its ACK, set at the last fall
   if (b.byte > 0 && b.reading && b.pos == 9) b.master_ack = !master_sda;
-  const bool read_data = b.byte > 0 && b.reading;
-  b.slave_bit = b.addressed && (b.pos == 9 ? !read_data : read_data);
+  // After a NACKed read byte the next rise is a STOP's or a repeated START's.
+  const bool read_data = b.byte > 0 && b.reading && !(b.pos == 1 && b.may_stop);
+  b.slave_bit = b.addressed && (b.pos == 9 ? !(b.byte > 0 && b.reading) : read_data);
 }
 
-// A fall after the first bit of a byte proves that bit was data, not the
-// rise of a STOP: seven more bits follow, so the deferred gate can go on.
 void GpioSimWireSlave::on_fall(Bus& b) {
+  // A gate the master did not wait for: it went on without the other buses
+  // reading high (this one's device was dropped by the engine).
+  if (b.pending_gate) {
+    b.pending_gate = false;
+    if (!b.held) hold(b, true);
+  }
+  // A fall after the first bit of a byte proves that bit was data, not the
+  // rise of a STOP: seven more bits follow, so the deferred gate can go on.
   if (!b.in_txn || b.pos != 1 || !b.may_stop) return;
   b.may_stop = false;
   if (b.addressed && !b.held) hold(b, true);
@@ -401,37 +467,68 @@ void GpioSimWireSlave::on_start(Bus& b) {
   b.in_txn = true;
   b.pos = 0;
   b.byte = 0;
-  b.reading = b.addressed = b.master_ack = b.may_stop = false;
+  b.reading = b.addressed = b.master_ack = b.may_stop = b.pending_gate = false;
   // The address byte follows, never a STOP: gate at once.
   if (!b.held) hold(b, true);
 }
 
 void GpioSimWireSlave::on_stop(Bus& b) {
   b.in_txn = false;
-  b.may_stop = false;
+  b.may_stop = b.pending_gate = false;
   if (b.held) hold(b, false);  // an idle bus must read high at the next START
 }
 
-// A read of this bus's SCL by the master, which had released it.
+// One line of the master's bulk read. Every bulk get logs all its lines in
+// bulk order, so a line seen twice starts the next read, and so does any
+// direction event (the master moved a line).
 void GpioSimWireSlave::on_get(unsigned offset, bool high) {
   const Line& l = line_[offset];
-  if (l.bus < 0 || !l.scl || !l.released) return;
-  Bus& b = *buses_[static_cast<std::size_t>(l.bus)];
-  if (b.awaiting_sample) {
-    b.awaiting_sample = false;
-    if (high && b.slave_bit) ++stats_.ungated;
-  }
-  if (!high) {
-    // Read low while the gate is held: the master waits on the last rise,
-    // and everything before this read has been answered. Let it go.
-    if (b.held) {
-      hold(b, false);
-      ++stats_.gated;
+  if (l.bus < 0 || !l.scl) return;
+  const std::uint32_t bit = 1U << l.bus;
+  if (sample_buses_ & bit) end_sample();
+  sample_.push_back(Read{static_cast<std::size_t>(l.bus), high, l.released});
+  sample_buses_ |= bit;
+  if (sample_.size() == device_count_) end_sample();
+}
+
+// A whole read of the SCL lines by the master, which had released them.
+void GpioSimWireSlave::end_sample() {
+  // The master moves on only when every SCL it waits for reads high; a bus
+  // that read high while another was still gated must not be gated again
+  // yet, or the master, still waiting, would find it low on its next poll.
+  bool all_high = true;
+  for (const Read& r : sample_) all_high = all_high && (r.high || !r.released);
+  for (const Read& r : sample_) {
+    Bus& b = *buses_[r.bus];
+    if (!r.released) continue;
+    if (!r.high) {
+      // Read low while the gate is held: the master waits on the last rise,
+      // and everything before this read has been answered. Let it go.
+      if (b.held) {
+        hold(b, false);
+        ++stats_.gated;
+        gated_since_rise_ = true;
+      }
+    } else if (!b.held && gate_next(b)) {
+      b.pending_gate = true;
     }
-    return;
   }
-  // The master saw SCL high and moves on: gate its next rise.
-  if (!b.held && gate_next(b)) hold(b, true);
+  if (all_high) {
+    // The master saw SCL high everywhere and moves on: gate its next rise.
+    for (const Read& r : sample_) {
+      Bus& b = *buses_[r.bus];
+      if (b.awaiting_sample) {
+        b.awaiting_sample = false;
+        if (b.slave_bit && !gated_since_rise_) ++stats_.ungated;
+      }
+      if (b.pending_gate) {
+        b.pending_gate = false;
+        if (!b.held) hold(b, true);
+      }
+    }
+  }
+  sample_.clear();
+  sample_buses_ = 0;
 }
 
 // Whether to gate the next rise, the master having seen the high of bit `pos`.
@@ -467,7 +564,7 @@ void GpioSimWireSlave::release_all() {
 // ---- what the tests read -----------------------------------------------------
 
 const GpioSimWireSlave::Bus* GpioSimWireSlave::bus(std::size_t index) const {
-  if (index >= buses_.size() || !buses_[index]) throw std::out_of_range("bus " + std::to_string(index) + " has no device");
+  if (!has_device(index)) throw std::out_of_range("bus " + std::to_string(index) + " has no device");
   return buses_[index].get();
 }
 
@@ -478,19 +575,10 @@ std::uint8_t GpioSimWireSlave::peek(std::size_t b, std::uint8_t reg) const {
   return bus(b)->mpu.peek(reg);
 }
 
-std::uint64_t GpioSimWireSlave::samples_latched(std::size_t b) const {
+WireSlaveBusCounts GpioSimWireSlave::counts(std::size_t b) const {
   std::lock_guard lock(mutex_);
-  return bus(b)->mpu.samples_latched();
-}
-
-std::uint64_t GpioSimWireSlave::starts(std::size_t b) const {
-  std::lock_guard lock(mutex_);
-  return bus(b)->wire.starts();
-}
-
-std::uint64_t GpioSimWireSlave::stops(std::size_t b) const {
-  std::lock_guard lock(mutex_);
-  return bus(b)->wire.stops();
+  const Bus* d = bus(b);
+  return WireSlaveBusCounts{d->mpu.samples_latched(), d->wire.starts(), d->wire.stops()};
 }
 
 WireSlaveStats GpioSimWireSlave::stats() const {

@@ -14,6 +14,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -162,6 +164,86 @@ TEST(Daemon, I2cDevBackendOnFourStubAdaptersServesTheirRegisters) {
     EXPECT_EQ(daemon.wait(10s), 0) << daemon.log();
   }
   unload_module("imufuse_i2c_stub");
+}
+
+// The wire-level slaves as their own process, on a gpio-sim chip: started,
+// and "ready" read from their stdout, in the constructor.
+class WireSlaveProcess {
+ public:
+  WireSlaveProcess(const GpioSimChip& chip, const std::string& args) {
+    const std::string cmd = guest_binary("imufuse_vm_wire_slave") + " --chip " + chip.chip_name() + " " + args +
+                            " & echo $!; wait";
+    pipe_ = ::popen(cmd.c_str(), "r");
+    if (!pipe_) throw std::runtime_error("cannot start " + cmd);
+    // Two lines, in either order: the shell's $! and the slaves' "ready".
+    bool ready = false;
+    for (int i = 0; i < 2; ++i) {
+      char line[64] = {};
+      if (!std::fgets(line, sizeof line, pipe_)) throw std::runtime_error("the wire slaves did not get ready");
+      if (std::string(line) == "ready\n") ready = true;
+      else pid_ = std::atoi(line);
+    }
+    if (!ready || pid_ <= 0) throw std::runtime_error("the wire slaves did not get ready");
+  }
+  ~WireSlaveProcess() {
+    if (pid_ > 0) ::kill(pid_, SIGTERM);
+    if (pipe_) ::pclose(pipe_);
+  }
+
+ private:
+  FILE* pipe_ = nullptr;
+  pid_t pid_ = -1;
+};
+
+TEST(Daemon, GpioBackendOnGpioSimWithWireSlavesAndDataReady) {
+  GpioSimChip chip("daemon", 32);
+  // The board layout of etc/imufused.conf, INT lines included.
+  const std::string scl = "17,22,5,13", sda = "27,23,6,19", ints = "24,25,12,16";
+  for (unsigned line : {24U, 25U, 12U, 16U}) chip.set_pull(line, false);
+  // The slaves' reader on the daemon's CPU above its priority: every line
+  // operation of the master is answered before its next (docs/vm-tests.md).
+  WireSlaveProcess slaves(chip, "--cpu 0 --scl " + scl + " --sda " + sda + " --int " + ints + " --int-hz 10");
+  test::TempDir dir;
+  const std::string conf = "[acquisition]\nbackend = \"gpio\"\nrate = 10\ndata_ready = \"int\"\n"
+                           "[acquisition.gpio]\nchip = \"" + chip.chip_name() + "\"\n"
+                           "scl = [" + scl + "]\nsda = [" + sda + "]\nint = [" + ints + "]\n"
+                           "bias_pull_up = true\nclock_hz = 10000\nstretch_timeout = 2.0\n"
+                           "[realtime]\npriority = 0\n[fusion]\ngyro_bandwidth = 2.0\naccel_bandwidth = 2.0\n" +
+                           sensor_tables(4);
+  test::write_file(dir.path("imufused.conf"), conf);
+  // The bring-up runs before the acquisition thread exists: the whole daemon
+  // goes on CPU 0, where the slaves answer each line operation at once. The
+  // master spins through its bit timing, so it runs without SCHED_FIFO here,
+  // or the I/O thread would never get CPU 0.
+  // Bring-up at the slaves' pace takes seconds, so the socket is waited for here.
+  test::DaemonProcess daemon("/bin/taskset",
+                             {"-c", "0", guest_binary("imufused"), "--verbose", "--config", dir.path("imufused.conf")},
+                             dir.dir().string(), {}, true, false);
+
+  const std::string status = wait_for_sensors_in_use(daemon.socket_path(), 4, 90s);
+  ASSERT_NE(status.find("4, 4 in use"), std::string::npos) << status << "\n" << daemon.log();
+  EXPECT_NE(status.find("gpio"), std::string::npos) << status;
+
+  // The slaves' MPUs lie still: +1 g on z, the rest zero, each axis with
+  // -4..+3 counts of the simulator's deterministic noise.
+  const auto samples = stream_samples(daemon.socket_path(), 8);
+  ASSERT_EQ(samples.size(), 8U) << daemon.log();
+  for (const auto& s : samples) {
+    EXPECT_EQ(s.at("used").get<int>(), 15) << s.dump();
+    for (int b = 0; b < 4; ++b) {
+      const auto& r = s.at("raw").at(b);
+      for (int a = 0; a < 3; ++a) {
+        const double one_g = a == 2 ? 8192.0 : 0.0;
+        EXPECT_NEAR(r.at("accel").at(a).get<double>(), (one_g - 0.5) * kAccelPerLsb, 3.51 * kAccelPerLsb)
+            << "bus " << b << " accel " << a;
+        EXPECT_NEAR(r.at("gyro").at(a).get<double>(), -0.5 * kGyroPerLsb, 3.51 * kGyroPerLsb) << "bus " << b;
+      }
+      EXPECT_NEAR(r.at("temp").get<double>(), 25.0, 0.05) << "bus " << b;
+    }
+    EXPECT_NEAR(s.at("accel").at(2).get<double>(), 9.80665, 4.0 * kAccelPerLsb) << s.dump();
+  }
+  daemon.signal(SIGTERM);
+  EXPECT_EQ(daemon.wait(20s), 0) << daemon.log();
 }
 
 // `imufuse probe` brings the same adapters up with its own opener.

@@ -4,13 +4,17 @@
 //
 //   imufuse_vm_wire_slave (--chip-label LABEL | --chip gpiochipN)
 //                         --scl a,b,c,d --sda e,f,g,h [--buses 0,1,2] [--model NAME]
-//                         [--int i,j,k,l --int-hz HZ]
+//                         [--cpu N] [--int i,j,k,l --int-hz HZ]
 //
+// --cpu N runs the slaves' reader on CPU N at SCHED_FIFO: pin the master to
+// the same CPU (taskset, or the affinity a parent passes on) and every master
+// operation is answered before its next one (WireSlaveConfig::cpu).
 // Prints "ready" on stdout once the slaves are live, then serves until SIGTERM
 // or SIGINT (exit 0). With --int it also pulses the INT lines at HZ, pull-up
 // then pull-down, all of them in the same iteration: data-ready rising edges.
 // Exit 1 on a failure, 2 on a usage error.
 #include <getopt.h>
+#include <sched.h>
 #include <signal.h>
 
 #include <cerrno>
@@ -36,7 +40,7 @@ using imufuse::vmtest::WireSlaveConfig;
 
 constexpr const char* kUsage =
     "usage: imufuse_vm_wire_slave (--chip-label LABEL | --chip gpiochipN) --scl a,b,c,d --sda e,f,g,h\n"
-    "                             [--buses 0,1,2] [--model mpu9150] [--int i,j,k,l --int-hz HZ]\n";
+    "                             [--buses 0,1,2] [--model mpu9150] [--cpu N] [--int i,j,k,l --int-hz HZ]\n";
 
 [[noreturn]] void usage_error(const std::string& why) {
   std::fprintf(stderr, "imufuse_vm_wire_slave: %s\n%s", why.c_str(), kUsage);
@@ -50,7 +54,9 @@ std::vector<unsigned> parse_list(const char* text, const char* option) {
     char* end = nullptr;
     errno = 0;
     const unsigned long v = std::strtoul(p, &end, 10);
-    if (end == p || errno || v > 1023 || (*end && *end != ',')) usage_error(std::string("bad list for --") + option + ": " + text);
+    if (end == p || errno || v > 1023 || (*end && *end != ',')) {
+      usage_error(std::string("bad list for --") + option + ": " + text);
+    }
     out.push_back(static_cast<unsigned>(v));
     p = *end ? end + 1 : end;
   }
@@ -66,11 +72,13 @@ struct Options {
 };
 
 Options parse_options(int argc, char** argv) {
-  static const option kLong[] = {{"chip", required_argument, nullptr, 'c'},  {"chip-label", required_argument, nullptr, 'l'},
-                                 {"scl", required_argument, nullptr, 's'},   {"sda", required_argument, nullptr, 'd'},
-                                 {"buses", required_argument, nullptr, 'b'}, {"model", required_argument, nullptr, 'm'},
-                                 {"int", required_argument, nullptr, 'i'},   {"int-hz", required_argument, nullptr, 'r'},
-                                 {"help", no_argument, nullptr, 'h'},        {nullptr, 0, nullptr, 0}};
+  static const option kLong[] = {
+      {"chip", required_argument, nullptr, 'c'},  {"chip-label", required_argument, nullptr, 'l'},
+      {"scl", required_argument, nullptr, 's'},   {"sda", required_argument, nullptr, 'd'},
+      {"buses", required_argument, nullptr, 'b'}, {"model", required_argument, nullptr, 'm'},
+      {"cpu", required_argument, nullptr, 'u'},   {"int", required_argument, nullptr, 'i'},
+      {"int-hz", required_argument, nullptr, 'r'}, {"help", no_argument, nullptr, 'h'},
+      {nullptr, 0, nullptr, 0}};
   Options o;
   for (int c; (c = getopt_long(argc, argv, "", kLong, nullptr)) != -1;) {
     switch (c) {
@@ -92,6 +100,12 @@ Options parse_options(int argc, char** argv) {
         const auto model = imufuse::drivers::parse_mpu_model(optarg);
         if (!model) usage_error(std::string("--model: unknown model ") + optarg);
         o.slave.model = *model;
+        break;
+      }
+      case 'u': {
+        const auto cpu = parse_list(optarg, "cpu");
+        if (cpu.size() != 1 || cpu[0] >= CPU_SETSIZE) usage_error(std::string("--cpu: not one CPU: ") + optarg);
+        o.slave.cpu = static_cast<int>(cpu[0]);
         break;
       }
       case 'i': o.int_lines = parse_list(optarg, "int"); break;
@@ -119,7 +133,9 @@ bool wait_for_signal(const sigset_t& stop, std::uint64_t deadline) {
     const std::uint64_t left = deadline - now;
     const timespec ts{static_cast<time_t>(left / 1000000000ULL), static_cast<long>(left % 1000000000ULL)};
     if (sigtimedwait(&stop, nullptr, &ts) > 0) return true;
-    if (errno != EAGAIN && errno != EINTR) throw std::runtime_error(std::string("sigtimedwait: ") + std::strerror(errno));
+    if (errno != EAGAIN && errno != EINTR) {
+      throw std::runtime_error(std::string("sigtimedwait: ") + std::strerror(errno));
+    }
   }
 }
 
