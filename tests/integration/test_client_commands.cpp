@@ -480,7 +480,8 @@ TEST(ClientCommands, RecordStoppedBySignalLeavesACompleteCsv) {
     Child c(d, imufuse_args({"record", "--seconds", "30", "--raw", "-o", rec, "--socket", daemon->socket_path()}));
     std::this_thread::sleep_for(1500ms);
     c.signal(sig);
-    const Result r = c.finish(5s);
+    // Generous: under ASan on a loaded 2-core machine the exit took over 5 s.
+    const Result r = c.finish(30s);
     EXPECT_EQ(r.status, 0) << r.err;
     const std::string text = imufuse::test::read_file(rec);
     ASSERT_FALSE(text.empty());
