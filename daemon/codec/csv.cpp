@@ -4,9 +4,16 @@
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <unordered_map>
+
+#include "quote.hpp"
 
 namespace imufuse::codec {
 namespace {
+
+const std::string kTooWide = "more than " + std::to_string(kMaxColumns) + " columns (the most a row may have)";
+
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -24,12 +31,72 @@ bool parse_cell(std::string_view cell, double& v, std::string& why) {
   if (cell.front() == '+') cell.remove_prefix(1);
   auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
   if (ec != std::errc() || p != cell.data() + cell.size()) {
-    why = "not a number: '" + std::string(cell.substr(0, 40)) + "'";
+    why = "not a number: " + quote(cell);
     return false;
   }
   if (!std::isfinite(v)) {
-    why = "not a finite number: '" + std::string(cell) + "'";
+    why = "not a finite number: " + quote(cell);
     return false;
+  }
+  return true;
+}
+
+// One line, without its '\n', read at most kMaxLineBytes + 1 bytes far: a
+// longer line is cut there and the rest of it is left unread.
+enum class Line { Read, End, TooLong };
+Line read_line(std::istream& in, std::string& line) {
+  line.clear();
+  char chunk[1 << 16];
+  while (true) {
+    in.getline(chunk, sizeof chunk);
+    const auto n = static_cast<std::size_t>(in.gcount());  // with the '\n', if one was taken
+    if (in.bad()) return Line::End;
+    if (!in.fail()) {  // the line's end: a '\n', or the end of the input
+      line.append(chunk, in.eof() ? n : n - 1);
+      return line.size() > kMaxLineBytes ? Line::TooLong : Line::Read;
+    }
+    if (in.eof()) return Line::End;  // nothing left at all
+    // The chunk filled up and the line goes on.
+    in.clear();
+    line.append(chunk, n);
+    if (line.size() > kMaxLineBytes) return Line::TooLong;
+  }
+}
+
+// Why a line was too long: too many columns in what was read, or too long a cell.
+std::string too_long(std::string_view line, bool whitespace) {
+  std::size_t cells = 0;
+  if (whitespace) {
+    for (std::size_t i = 0; i < line.size(); ++i)
+      cells += !is_blank(line[i]) && (i == 0 || is_blank(line[i - 1]));
+  } else {
+    cells = 1 + static_cast<std::size_t>(std::count(line.begin(), line.end(), ','));
+  }
+  if (cells > kMaxColumns) return kTooWide;
+  return "line longer than " + std::to_string(kMaxLineBytes) + " bytes (at most " +
+         std::to_string(kMaxColumns) + " columns of up to " + std::to_string(kMaxLineBytes / kMaxColumns) +
+         " bytes each)";
+}
+
+// The rules for a header's names: at most kMaxColumns, none empty, none
+// twice. False with `err` naming the first offending column.
+bool check_header(std::span<const std::string> names, CsvError& err) {
+  if (names.size() > kMaxColumns) {
+    err = {0, kTooWide};
+    return false;
+  }
+  // A hash map, not a pairwise search: linear in the width.
+  std::unordered_map<std::string_view, std::size_t> seen;
+  seen.reserve(names.size());
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (names[i].empty()) {
+      err = {i + 1, "empty column name in the header"};
+      return false;
+    }
+    if (auto [it, fresh] = seen.emplace(names[i], i); !fresh) {
+      err = {i + 1, "duplicate column " + quote(names[i]) + " (also column " + std::to_string(it->second + 1) + ")"};
+      return false;
+    }
   }
   return true;
 }
@@ -43,6 +110,13 @@ bool looks_numeric_row(std::string_view line) {
 
 }  // namespace
 
+std::string csv_missing_column(const std::string& path, std::string_view name,
+                               std::span<const std::string> names) {
+  std::string s = path + ": no column " + quote(name) + " (columns: ";
+  for (std::size_t i = 0; i < names.size() && i < 12; ++i) s += (i ? "," : "") + escaped(names[i]);
+  return s + (names.size() > 12 ? ",...)" : ")");
+}
+
 std::vector<std::string> csv_parse_header(std::string_view line) {
   std::vector<std::string> names;
   line = trim(line);
@@ -55,6 +129,21 @@ std::vector<std::string> csv_parse_header(std::string_view line) {
   }
   return names;
 }
+
+namespace {
+
+// A header line's names, checked. The width is counted first: a line that
+// is refused anyway is not split into a million strings.
+bool read_header(std::string_view line, std::vector<std::string>& names, CsvError& err) {
+  if (std::count(line.begin(), line.end(), ',') >= static_cast<std::ptrdiff_t>(kMaxColumns)) {
+    err = {0, kTooWide};
+    return false;
+  }
+  names = csv_parse_header(line);
+  return check_header(names, err);
+}
+
+}  // namespace
 
 bool csv_parse_row(std::string_view line, std::span<double> out, CsvError& err) {
   line = trim(line);
@@ -86,10 +175,14 @@ bool whitespace_parse_row(std::string_view line, std::vector<double>& out, CsvEr
   out.clear();
   std::size_t i = 0;
   while (true) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    while (i < line.size() && is_blank(line[i])) ++i;
     if (i >= line.size()) break;
+    if (out.size() == kMaxColumns) {
+      err = {0, kTooWide};
+      return false;
+    }
     std::size_t j = i;
-    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+    while (j < line.size() && !is_blank(line[j])) ++j;
     double v = 0;
     std::string why;
     if (!parse_cell(line.substr(i, j - i), v, why)) {
@@ -124,30 +217,27 @@ void csv_format_header(std::span<const std::string> names, std::string& out) {
 
 std::optional<CsvReader> CsvReader::open(std::istream& in, std::string path, std::string* err) {
   CsvReader r(in, std::move(path));
-  while (std::getline(in, r.buf_)) {
+  auto where = [&](std::size_t col) {
+    return r.path_ + ":" + std::to_string(r.line_) + (col ? ":" + std::to_string(col) : "") + ": ";
+  };
+  for (Line got; (got = read_line(in, r.buf_)) != Line::End;) {
     ++r.line_;
-    if (trim(r.buf_).empty()) continue;
-    r.header_ = csv_parse_header(r.buf_);
-    for (std::size_t i = 0; i < r.header_.size(); ++i) {
-      if (r.header_[i].empty()) {
-        *err = r.path_ + ":" + std::to_string(r.line_) + ":" + std::to_string(i + 1) +
-               ": empty column name in the header";
-        return std::nullopt;
-      }
-      for (std::size_t j = 0; j < i; ++j)
-        if (r.header_[j] == r.header_[i]) {
-          *err = r.path_ + ":" + std::to_string(r.line_) + ":" + std::to_string(i + 1) +
-                 ": duplicate column '" + r.header_[i] + "'";
-          return std::nullopt;
-        }
+    if (got == Line::TooLong) {
+      *err = where(0) + too_long(r.buf_, false);
+      return std::nullopt;
     }
+    if (trim(r.buf_).empty()) continue;
     if (looks_numeric_row(r.buf_)) {
-      *err = r.path_ + ":" + std::to_string(r.line_) + ": expected a header row, found numbers";
+      *err = where(0) + "expected a header row, found numbers";
+      return std::nullopt;
+    }
+    if (CsvError e; !read_header(r.buf_, r.header_, e)) {
+      *err = where(e.column) + e.message;
       return std::nullopt;
     }
     return r;
   }
-  *err = r.path_ + ": empty file (no header row)";
+  *err = r.path_ + (in.bad() ? ": read error" : ": empty file (no header row)");
   return std::nullopt;
 }
 
@@ -157,14 +247,18 @@ int CsvReader::column(std::string_view name) const {
 }
 
 CsvReader::Status CsvReader::next(std::vector<double>& row) {
-  while (std::getline(*in_, buf_)) {
+  for (Line got; (got = read_line(*in_, buf_)) != Line::End;) {
     ++line_;
+    if (got == Line::TooLong) {
+      error_ = path_ + ":" + std::to_string(line_) + ": " + too_long(buf_, false);
+      return Status::Error;
+    }
     if (trim(buf_).empty()) continue;
     row.resize(header_.size());
     CsvError e;
     if (!csv_parse_row(buf_, row, e)) {
       error_ = path_ + ":" + std::to_string(line_) + ":";
-      if (e.column) error_ += std::to_string(e.column) + " (" + header_[e.column - 1] + "):";
+      if (e.column) error_ += std::to_string(e.column) + " (" + escaped(header_[e.column - 1]) + "):";
       error_ += " " + e.message;
       return Status::Error;
     }
@@ -177,28 +271,37 @@ CsvReader::Status CsvReader::next(std::vector<double>& row) {
   return Status::End;
 }
 
-bool load_numeric_table(std::istream& in, const std::string& path,
-                        std::span<const std::string> wanted, NumericTable& table,
-                        std::string* err) {
+namespace {
+
+// load_numeric_table and load_numeric_header: `header_only` stops after the
+// first non-blank line.
+bool load_table(std::istream& in, const std::string& path, std::span<const std::string> wanted,
+                bool header_only, NumericTable& table, std::string* err) {
   table = NumericTable{};
   std::string line;
   std::size_t lineno = 0;
-  // Find the first non-blank line to decide the format.
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (!trim(line).empty()) break;
-  }
-  if (trim(line).empty()) {
-    *err = path + ": empty file";
-    return false;
-  }
   auto where = [&](std::size_t col) {
     return path + ":" + std::to_string(lineno) + (col ? ":" + std::to_string(col) : "") + ": ";
   };
+  // The first non-blank line decides the format.
+  Line got = Line::End;
+  while ((got = read_line(in, line)) != Line::End) {
+    ++lineno;
+    if (got == Line::TooLong || !trim(line).empty()) break;
+  }
+  if (got == Line::End) {
+    *err = path + (in.bad() ? ": read error" : ": empty file");
+    return false;
+  }
+  const bool whitespace = looks_numeric_row(line) && line.find(',') == std::string::npos;
+  if (got == Line::TooLong) {
+    *err = where(0) + too_long(line, whitespace);
+    return false;
+  }
   std::vector<std::string> names;
   std::vector<double> cells;
-  if (looks_numeric_row(line) && line.find(',') == std::string::npos) {
-    CsvError e;
+  CsvError e;
+  if (whitespace) {
     if (!whitespace_parse_row(line, cells, e)) {
       *err = where(e.column) + e.message;
       return false;
@@ -208,23 +311,31 @@ bool load_numeric_table(std::istream& in, const std::string& path,
     *err = where(0) + "a comma-separated file needs a header row";
     return false;
   } else {
-    names = csv_parse_header(line);
+    if (!read_header(line, names, e)) {
+      *err = where(e.column) + e.message;
+      return false;
+    }
     table.had_header = true;
   }
-  // Map wanted names to source columns.
+  if (header_only) {
+    table.names = std::move(names);
+    return true;
+  }
+  // Map wanted names to source columns, through an index: linear in the width.
   std::vector<std::size_t> pick;
   if (wanted.empty()) {
     for (std::size_t i = 0; i < names.size(); ++i) pick.push_back(i);
   } else {
+    std::unordered_map<std::string_view, std::size_t> index;
+    index.reserve(names.size());
+    for (std::size_t i = 0; i < names.size(); ++i) index.emplace(names[i], i);
     for (const auto& w : wanted) {
-      auto it = std::find(names.begin(), names.end(), w);
-      if (it == names.end()) {
-        *err = path + ": no column '" + w + "' (columns: ";
-        for (std::size_t i = 0; i < names.size() && i < 12; ++i) *err += (i ? "," : "") + names[i];
-        *err += names.size() > 12 ? ",...)" : ")";
+      const auto it = index.find(w);
+      if (it == index.end()) {
+        *err = csv_missing_column(path, w, names);
         return false;
       }
-      pick.push_back(static_cast<std::size_t>(it - names.begin()));
+      pick.push_back(it->second);
     }
   }
   for (auto i : pick) table.names.push_back(names[i]);
@@ -234,10 +345,13 @@ bool load_numeric_table(std::istream& in, const std::string& path,
   };
   if (!table.had_header) take(cells);
   cells.resize(names.size());
-  while (std::getline(in, line)) {
+  while ((got = read_line(in, line)) != Line::End) {
     ++lineno;
+    if (got == Line::TooLong) {
+      *err = where(0) + too_long(line, !table.had_header);
+      return false;
+    }
     if (trim(line).empty()) continue;
-    CsvError e;
     bool ok = table.had_header ? csv_parse_row(line, cells, e) : whitespace_parse_row(line, cells, e);
     if (ok && cells.size() != names.size()) {
       e = {0, std::to_string(cells.size()) + " columns where the first row has " +
@@ -246,13 +360,30 @@ bool load_numeric_table(std::istream& in, const std::string& path,
     }
     if (!ok) {
       *err = where(e.column);
-      if (e.column && table.had_header) err->insert(err->size() - 2, " (" + names[e.column - 1] + ")");
+      if (e.column && table.had_header) err->insert(err->size() - 2, " (" + escaped(names[e.column - 1]) + ")");
       *err += e.message;
       return false;
     }
     take(cells);
   }
+  if (in.bad()) {
+    *err = path + ": read error";
+    return false;
+  }
   return true;
+}
+
+}  // namespace
+
+bool load_numeric_table(std::istream& in, const std::string& path,
+                        std::span<const std::string> wanted, NumericTable& table,
+                        std::string* err) {
+  return load_table(in, path, wanted, false, table, err);
+}
+
+bool load_numeric_header(std::istream& in, const std::string& path, NumericTable& table,
+                         std::string* err) {
+  return load_table(in, path, {}, true, table, err);
 }
 
 }  // namespace imufuse::codec

@@ -1,6 +1,11 @@
 // The SPEC §5 CSV format as pure functions over text, plus a line reader that
 // adds file:line context to their errors. Empty cell = missing measurement,
 // carried as NaN inside the program (a literal NaN in the input is an error).
+//
+// Every reader here costs time and memory linear in its input, and refuses a
+// row wider than kMaxColumns or a line longer than kMaxLineBytes as soon as
+// it has read that far, so that one hostile line cannot stall a tool. Input
+// bytes repeated in an error go through codec::quote().
 #pragma once
 
 #include <cstddef>
@@ -13,6 +18,12 @@
 
 namespace imufuse::codec {
 
+// At most this many columns in a row. A real recording has well under 100
+// (8 sensors x 7 columns, t and the truth); this is far above any of them.
+inline constexpr std::size_t kMaxColumns = 4096;
+// At most this many bytes in a line: 256 per column at the widest.
+inline constexpr std::size_t kMaxLineBytes = 256 * kMaxColumns;
+
 struct CsvError {
   std::size_t column = 0;  // 1-based; 0 = the whole line
   std::string message;
@@ -21,13 +32,17 @@ struct CsvError {
 // Splits a header row into column names (surrounding blanks trimmed).
 std::vector<std::string> csv_parse_header(std::string_view line);
 
+// "PATH: no column 'NAME' (columns: a,b,...)" with the first few names.
+std::string csv_missing_column(const std::string& path, std::string_view name,
+                               std::span<const std::string> names);
+
 // Parses one comma-separated data row into `out` (out.size() cells expected).
 // Empty cells become NaN. Returns false and fills `err` on a non-numeric cell,
 // a NaN or infinity, or a wrong number of cells.
 bool csv_parse_row(std::string_view line, std::span<double> out, CsvError& err);
 
 // Parses a row of whitespace-separated numbers (the headerless allan input).
-// The number of cells is whatever the row holds.
+// The number of cells is whatever the row holds, up to kMaxColumns.
 bool whitespace_parse_row(std::string_view line, std::vector<double>& out, CsvError& err);
 
 // Appends one row, shortest round-trip formatting, NaN as an empty cell, '\n' at the end.
@@ -72,5 +87,9 @@ struct NumericTable {
 bool load_numeric_table(std::istream& in, const std::string& path,
                         std::span<const std::string> wanted, NumericTable& table,
                         std::string* err);
+// The same checks on the first non-blank line only: fills `names` and
+// `had_header`, no columns. To choose columns before loading them.
+bool load_numeric_header(std::istream& in, const std::string& path, NumericTable& table,
+                         std::string* err);
 
 }  // namespace imufuse::codec

@@ -324,6 +324,16 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     s.string("group", c.socket.group);
     s.string("admin_group", c.socket.admin_group);
     s.number("max_clients", c.socket.max_clients, 1, 4096);
+    s.number("max_clients_per_uid", c.socket.max_clients_per_uid, 1, 4096);
+    if (s.has("reserved_admin_slots")) {
+      int reserved = 0;
+      s.number("reserved_admin_slots", reserved, 0, 4095);
+      if (reserved >= c.socket.max_clients)
+        s.fail("reserved_admin_slots", "must be below socket.max_clients (" + std::to_string(c.socket.max_clients) +
+                                           "), or no one but an admin could connect");
+      c.socket.reserved_admin_slots = reserved;
+    }
+    s.number("idle_timeout", c.socket.idle_timeout_s, 0, 86400);
     s.number("queue_depth", c.socket.queue_depth, 2, 1 << 20);
     s.number("decimate", c.socket.decimate, 1, 100000);
     s.finish();

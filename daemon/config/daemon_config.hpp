@@ -3,6 +3,7 @@
 // (EX_CONFIG) on any of them; `imufuse fuse --config` reads the same file.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -90,14 +91,23 @@ struct RealtimeConfig {
   int io_thread_priority() const;  // 0 = normal scheduling
 };
 
+// Who may hold a connection, and for how long (docs/protocol.md,
+// "Connections"): the socket is usually open to every local user, so no one
+// of them may take every slot, and admins always find one.
 struct SocketConfig {
   std::string path = "/run/imufuse/imufused.sock";
   unsigned mode = 0660;
   std::string group;               // empty: the daemon's own group
   std::string admin_group = "imufuse-admin";
   int max_clients = 64;
+  int max_clients_per_uid = 16;    // connections one non-admin uid may hold
+  std::optional<int> reserved_admin_slots;  // unset: 4, at most max_clients - 1
+  double idle_timeout_s = 60;      // closes a connection not watching and silent this long; 0 = never
   int queue_depth = 256;           // samples per client before the oldest is dropped
   int decimate = 1;                // publish every Nth fused sample to every client
+
+  // Of max_clients, how many only admins (uid 0, admin_group) may take.
+  int admin_slots() const { return reserved_admin_slots ? *reserved_admin_slots : std::min(4, max_clients - 1); }
 };
 
 struct MirrorConfig {

@@ -55,6 +55,13 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   gyro_tuning_ = pc.gyro;
   accel_tuning_ = pc.accel;
 
+  // Claim what this daemon will own before touching anything: a second
+  // daemon started by mistake stops here (exit 78), before it resets the
+  // first one's sensors, binds over its socket or rewrites its mirror.
+  server_ = std::make_unique<Server>(io_, *this, config_.socket);
+  server_->set_decimate(static_cast<std::uint32_t>(config_.socket.decimate));
+  if (config_.mirror.enabled) mirror_ = std::make_unique<IioMirror>(config_.mirror.path, config_);
+
   source_ = make_source(config_);
   source_->start();
 
@@ -62,12 +69,9 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   if (event_fd_ < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
   event_.assign(event_fd_);
 
-  server_ = std::make_unique<Server>(io_, *this, config_.socket);
-  server_->set_decimate(static_cast<std::uint32_t>(config_.socket.decimate));
-  if (config_.mirror.enabled) {
-    mirror_ = std::make_unique<IioMirror>(config_.mirror.path, config_, source_->sensors());
-    mirror_->create(nominal_bandwidth(gyro_tuning_, pc, 0), nominal_bandwidth(accel_tuning_, pc, 3));
-  }
+  server_->listen();
+  if (mirror_)
+    mirror_->create(source_->sensors(), nominal_bandwidth(gyro_tuning_, pc, 0), nominal_bandwidth(accel_tuning_, pc, 3));
   loop_ = std::make_unique<AcquisitionLoop>(*source_, pipeline_, config_.rate_hz, config_.realtime, &Daemon::wake,
                                             this);
 }

@@ -1,6 +1,7 @@
 #include "iio_mirror.hpp"
 
 #include <fcntl.h>
+#include <sys/inotify.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -41,6 +42,15 @@ bool is_writable(std::string_view attr) { return attr == kGyroBwAttr || attr == 
 // The raw files of a device, in the order of IioMirror::RawValue.
 constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw", "in_accel_x_raw",
                                     "in_accel_y_raw",   "in_accel_z_raw",   "in_temp_raw"};
+
+// What a device's watch reports: anything in it removed or moved away, or the
+// directory itself. (A rename over an existing file, which is how we write,
+// is reported as a move of our dot file, which notice_removals() skips.)
+constexpr std::uint32_t kDeviceEvents = IN_DELETE | IN_MOVED_FROM | IN_DELETE_SELF | IN_MOVE_SELF | IN_ONLYDIR;
+constexpr std::uint32_t kRootEvents = IN_DELETE_SELF | IN_MOVE_SELF | IN_ONLYDIR;
+// Polls a repair waits while removals go on (rm -rf takes a moment), so that
+// one removal is one repair and one line.
+constexpr int kMaxRepairWait = 10;
 
 // Without /proc: a round trip through umask(), which another thread creating
 // a file in between would feel.
@@ -83,8 +93,11 @@ std::string format_mount_matrix(const fusion::Mat3& m) {
   return out;
 }
 
-IioMirror::IioMirror(std::string root, const config::DaemonConfig& config, const std::vector<SensorInfo>& sensors)
-    : root_(std::move(root)), config_(config), sensors_(sensors) {}
+IioMirror::IioMirror(std::string root, const config::DaemonConfig& config)
+    : root_(std::move(root)), config_(config) {
+  PathLock::Failure why;
+  if (!lock_.acquire(root_, &why)) throw std::runtime_error(why.describe("mirror.path", root_));
+}
 
 IioMirror::~IioMirror() { close_dirs(); }
 
@@ -94,6 +107,8 @@ void IioMirror::close_dirs() {
       ::close(d.fd);
       d.fd = -1;
     }
+  if (inotify_fd_ >= 0) ::close(inotify_fd_);  // and every watch with it
+  inotify_fd_ = root_watch_ = -1;
 }
 
 void IioMirror::failed(Device& d, const char* attr, const char* what) {
@@ -110,7 +125,10 @@ bool IioMirror::replace(Device& d, const char* attr, std::string_view text) {
   errno = 0;
   const int fd = ::openat(d.fd, tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
   if (fd < 0) {
-    failed(d, attr, "write");
+    // ENOENT: the directory itself was removed. Not a failure to report:
+    // the next poll puts it back (even without inotify).
+    if (errno == ENOENT) d.removed = true;
+    else failed(d, attr, "write");
     return false;
   }
   if (mode & umask_) ::fchmod(fd, mode);  // the mode is the ABI's, not the umask's
@@ -144,46 +162,142 @@ void IioMirror::write_raw(Device& d, RawValue v, long long value) {
   if (replace(d, kRawAttr[v], text)) held.assign(text);
 }
 
-void IioMirror::create(double gyro_bw, double accel_bw) {
+void IioMirror::create(const std::vector<SensorInfo>& sensors, double gyro_bw, double accel_bw) {
   std::error_code ec;
   fs::create_directories(root_, ec);
   if (ec) throw std::runtime_error("mirror.path: cannot create " + root_ + ": " + ec.message());
   created_ = true;
   umask_ = current_umask();
   close_dirs();
+  sensors_ = sensors;
+  written_gyro_bw_ = micro(gyro_bw) + "\n";
+  written_accel_bw_ = micro(accel_bw) + "\n";
+  inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (inotify_fd_ < 0)
+    log_warning("mirror: no inotify (%s): files removed under the daemon come back only when next rewritten",
+                std::strerror(errno));
+  else
+    root_watch_ = ::inotify_add_watch(inotify_fd_, root_.c_str(), kRootEvents);
   devices_.assign(sensors_.size() + 1, Device{});
   for (std::size_t d = 0; d < devices_.size(); ++d) {
     Device& dev = devices_[d];
     dev.path = root_ + "/iio:device" + std::to_string(d);
     fs::create_directories(dev.path, ec);
     if (ec) throw std::runtime_error("mirror.path: cannot create " + dev.path + ": " + ec.message());
-    dev.fd = ::open(dev.path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    open_device(dev);
     if (dev.fd < 0) throw std::runtime_error("mirror.path: cannot open " + dev.path + ": " + std::strerror(errno));
-    write(dev, "current_timestamp_clock", "monotonic");
-    write(dev, "sampling_frequency", integer(config_.rate_hz));
-    if (d == 0) {
-      write(dev, "name", "imufuse");
-      write(dev, "in_anglvel_scale", nano(kFusedAnglvelScale));
-      write(dev, "in_accel_scale", nano(kFusedAccelScale));
-      write(dev, "in_temp_scale", nano(1.0));  // raw is m degC already
-      write(dev, "in_temp_offset", "0");
-      write(dev, "in_anglvel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
-      write(dev, "in_accel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
-      write(dev, "sampling_frequency_available", integer(config_.rate_hz));
-      set_bandwidths(gyro_bw, accel_bw);
-    } else {
-      const SensorInfo& s = sensors_[d - 1];
-      const config::SensorConfig& sc = config_.sensors[d - 1];
-      write(dev, "name", s.model);
-      write(dev, "in_anglvel_scale", nano(s.gyro_scale));
-      write(dev, "in_accel_scale", nano(s.accel_scale));
-      write(dev, "in_temp_scale", nano(s.temp_scale * 1000));
-      write(dev, "in_temp_offset", micro(s.temp_offset));
-      write(dev, "in_anglvel_mount_matrix", format_mount_matrix(sc.mount_matrix));
-      write(dev, "in_accel_mount_matrix", format_mount_matrix(sc.mount_matrix));
-      write(dev, "sampling_frequency_available", "10 20 50 100 200 500");
+    write_constants(d, false);
+  }
+}
+
+void IioMirror::open_device(Device& d) {
+  if (d.fd >= 0) ::close(d.fd);
+  d.fd = ::open(d.path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  d.raw_text = {};  // a new directory holds none of them
+  watch(d);
+}
+
+void IioMirror::watch(Device& d) {
+  if (inotify_fd_ < 0) return;
+  if (d.watch >= 0) ::inotify_rm_watch(inotify_fd_, d.watch);  // gone already if the directory is
+  d.watch = ::inotify_add_watch(inotify_fd_, d.path.c_str(), kDeviceEvents);
+}
+
+int IioMirror::write_constants(std::size_t index, bool only_missing) {
+  Device& dev = devices_[index];
+  int written = 0;
+  const auto put = [&](const char* attr, std::string_view value) {
+    if (only_missing && ::faccessat(dev.fd, attr, F_OK, AT_SYMLINK_NOFOLLOW) == 0) return;
+    write(dev, attr, value);
+    ++written;
+  };
+  put("current_timestamp_clock", "monotonic");
+  put("sampling_frequency", integer(config_.rate_hz));
+  if (index == 0) {
+    put("name", "imufuse");
+    put("in_anglvel_scale", nano(kFusedAnglvelScale));
+    put("in_accel_scale", nano(kFusedAccelScale));
+    put("in_temp_scale", nano(1.0));  // raw is m degC already
+    put("in_temp_offset", "0");
+    put("in_anglvel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
+    put("in_accel_mount_matrix", format_mount_matrix(fusion::kIdentity3));
+    put("sampling_frequency_available", integer(config_.rate_hz));
+    // The bandwidths as they are now (written_* end in the newline write() adds).
+    put(kGyroBwAttr, std::string_view(written_gyro_bw_).substr(0, written_gyro_bw_.size() - 1));
+    put(kAccelBwAttr, std::string_view(written_accel_bw_).substr(0, written_accel_bw_.size() - 1));
+  } else {
+    const SensorInfo& s = sensors_[index - 1];
+    const config::SensorConfig& sc = config_.sensors[index - 1];
+    put("name", s.model);
+    put("in_anglvel_scale", nano(s.gyro_scale));
+    put("in_accel_scale", nano(s.accel_scale));
+    put("in_temp_scale", nano(s.temp_scale * 1000));
+    put("in_temp_offset", micro(s.temp_offset));
+    put("in_anglvel_mount_matrix", format_mount_matrix(sc.mount_matrix));
+    put("in_accel_mount_matrix", format_mount_matrix(sc.mount_matrix));
+    put("sampling_frequency_available", "10 20 50 100 200 500");
+  }
+  if (only_missing)  // a raw file that is missing is rewritten at the next update
+    for (int v = 0; v < kRawValues; ++v)
+      if (::faccessat(dev.fd, kRawAttr[v], F_OK, AT_SYMLINK_NOFOLLOW) != 0 && !dev.raw_text[v].empty()) {
+        dev.raw_text[v].clear();
+        ++written;
+      }
+  return written;
+}
+
+void IioMirror::notice_removals() {
+  if (inotify_fd_ < 0) return;
+  alignas(inotify_event) char buf[4096];
+  bool any = false;
+  for (ssize_t n; (n = ::read(inotify_fd_, buf, sizeof buf)) > 0;) {
+    for (const char* p = buf; p < buf + n;) {
+      const auto* e = reinterpret_cast<const inotify_event*>(p);
+      p += sizeof(inotify_event) + e->len;
+      if (e->mask & IN_IGNORED) continue;                // a watch went with its directory
+      if (e->len > 0 && e->name[0] == '.') continue;     // our own temporary files
+      any = true;
+      for (Device& d : devices_)
+        if (e->wd == d.watch || e->wd == root_watch_ || (e->mask & IN_Q_OVERFLOW)) d.removed = true;
     }
   }
+  if (any) ++removals_waiting_;
+  else removals_waiting_ = 0;
+}
+
+void IioMirror::repair() {
+  notice_removals();
+  // While removals go on, wait for them to end (a few polls at most).
+  if (removals_waiting_ > 0 && removals_waiting_ < kMaxRepairWait) return;
+  removals_waiting_ = 0;
+  std::string what;
+  for (std::size_t i = 0; i < devices_.size(); ++i) {
+    Device& d = devices_[i];
+    if (!d.removed) continue;
+    d.removed = false;
+    // Still the directory we hold? Not if it was removed or moved away.
+    struct stat held{}, named{};
+    const bool same = d.fd >= 0 && ::fstat(d.fd, &held) == 0 && held.st_nlink > 0 &&
+                      ::stat(d.path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+                      held.st_dev == named.st_dev;
+    if (!same) {
+      std::error_code ec;
+      fs::create_directories(d.path, ec);
+      // The root may be new too (the same watch if it is not).
+      if (inotify_fd_ >= 0) root_watch_ = ::inotify_add_watch(inotify_fd_, root_.c_str(), kRootEvents);
+      open_device(d);
+      if (d.fd < 0) {
+        failed(d, "", ec ? "recreate" : "open");
+        d.removed = true;  // again at the next poll
+        continue;
+      }
+    }
+    const int files = write_constants(i, same);
+    if (!same) what += (what.empty() ? "" : ", ") + d.path.substr(root_.size() + 1) + " (recreated)";
+    else if (files > 0)
+      what += (what.empty() ? "" : ", ") + d.path.substr(root_.size() + 1) + " (" + std::to_string(files) + " files)";
+  }
+  if (!what.empty()) log_warning("mirror: repaired %s: removed under the daemon", what.c_str());
 }
 
 void IioMirror::set_bandwidths(double gyro_hz, double accel_hz) {
@@ -198,6 +312,7 @@ void IioMirror::update(const OutputSample& o) {
   if (devices_.empty()) return;
   auto lsb = [](double v, double scale) { return std::llround(v / scale); };
   Device& fused = devices_[0];
+  if (fused.removed) return;  // put back first, at the next poll_writes()
   for (int a = 0; a < 3; ++a) {
     if (o.fused.valid >> a & 1u) write_raw(fused, RawValue(kGyroX + a), lsb(o.fused.gyro[a], kFusedAnglvelScale));
     if (o.fused.valid >> (3 + a) & 1u)
@@ -208,6 +323,7 @@ void IioMirror::update(const OutputSample& o) {
     const fusion::SensorSample& s = o.input.sensor[i];
     const SensorInfo& info = sensors_[i];
     Device& dev = devices_[i + 1];
+    if (dev.removed) continue;
     for (int a = 0; a < 3; ++a) {
       if (s.has(a)) write_raw(dev, RawValue(kGyroX + a), lsb(s.gyro[a], info.gyro_scale));
       if (s.has(3 + a)) write_raw(dev, RawValue(kAccelX + a), lsb(s.accel[a], info.accel_scale));
@@ -216,10 +332,10 @@ void IioMirror::update(const OutputSample& o) {
   }
 }
 
-std::string IioMirror::read_attr(const Device& d, const char* attr) const {
-  std::string text;
+std::optional<std::string> IioMirror::read_attr(const Device& d, const char* attr) const {
   const int fd = ::openat(d.fd, attr, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return text;
+  if (fd < 0) return errno == ENOENT ? std::nullopt : std::optional<std::string>(std::string());
+  std::string text;
   char buf[256];
   for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0 && text.size() < 4096;) text.append(buf, static_cast<std::size_t>(n));
   ::close(fd);
@@ -229,10 +345,17 @@ std::string IioMirror::read_attr(const Device& d, const char* attr) const {
 IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_accel, double nyquist) {
   Request r;
   if (devices_.empty()) return r;
+  repair();
   Device& dev0 = devices_[0];
+  if (dev0.removed) return r;
   auto check = [&](const char* attr, std::string& written, bool& empty_seen, double current,
                    std::optional<double>& out) {
-    const std::string text = read_attr(dev0, attr);
+    const std::optional<std::string> read = read_attr(dev0, attr);
+    if (!read) {  // removed under us: not a write to reject; put back at the next poll
+      dev0.removed = true;
+      return;
+    }
+    const std::string& text = *read;
     // A writer that has truncated the file but not yet written to it: look
     // again at the next poll rather than revert what is on its way.
     if (text.empty() && !std::exchange(empty_seen, true)) return;
@@ -258,13 +381,15 @@ IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_ac
 }
 
 void IioMirror::remove() {
-  if (!created_) return;
-  close_dirs();
-  std::error_code ec;
-  for (const Device& d : devices_) fs::remove_all(d.path, ec);
-  devices_.clear();
-  fs::remove(root_, ec);  // only if empty: never take what is not ours
-  created_ = false;
+  if (created_) {
+    close_dirs();
+    std::error_code ec;
+    for (const Device& d : devices_) fs::remove_all(d.path, ec);
+    devices_.clear();
+    fs::remove(root_, ec);  // only if empty: never take what is not ours
+    created_ = false;
+  }
+  lock_.release();  // after the tree has gone: until then it is ours
 }
 
 }  // namespace imufuse::daemon

@@ -9,6 +9,13 @@
 // reached with openat/renameat (no path walk per file), a value whose text has
 // not changed is not rewritten, and fchmod is called only when the umask
 // would take bits the file needs.
+//
+// The directory is this daemon's alone: the constructor claims it (PathLock),
+// and a second daemon on it exits 78 without touching it. Files removed under
+// the daemon (rm -rf of a device, or of the whole tree) are put back at the
+// next update, with one line in the log: inotify reports removals and moves
+// by anyone else (our own renames are of dot files), which costs one read(2)
+// per update when nothing happened.
 #pragma once
 
 #include <sys/types.h>
@@ -22,6 +29,7 @@
 #include "acquisition_loop.hpp"
 #include "acquisition_source.hpp"
 #include "daemon_config.hpp"
+#include "path_lock.hpp"
 
 namespace imufuse::daemon {
 
@@ -38,19 +46,22 @@ std::optional<mode_t> umask_from_status(const char* path);
 
 class IioMirror {
  public:
-  IioMirror(std::string root, const config::DaemonConfig& config, const std::vector<SensorInfo>& sensors);
+  // Claims `root`. Throws std::runtime_error naming mirror.path when another
+  // daemon holds it, or the lock file cannot be made.
+  IioMirror(std::string root, const config::DaemonConfig& config);
   ~IioMirror();
   IioMirror(const IioMirror&) = delete;
   IioMirror& operator=(const IioMirror&) = delete;
 
   // Creates the tree and its constant files. Throws std::runtime_error.
-  void create(double gyro_bandwidth_hz, double accel_bandwidth_hz);
+  void create(const std::vector<SensorInfo>& sensors, double gyro_bandwidth_hz, double accel_bandwidth_hz);
   // Rewrites the sample files from the latest sample.
   void update(const OutputSample& latest);
 
   // A user wrote a bandwidth file: what they asked for. Invalid writes are
   // reverted to `current` here and logged; valid ones are returned for the
-  // caller to apply (the same path as the socket's `set`).
+  // caller to apply (the same path as the socket's `set`). Also puts back
+  // what was removed under the daemon since the last call.
   struct Request {
     std::optional<double> gyro_bandwidth_hz, accel_bandwidth_hz;
   };
@@ -58,6 +69,7 @@ class IioMirror {
   // After a change from elsewhere (socket `set`, SIGHUP).
   void set_bandwidths(double gyro_hz, double accel_hz);
 
+  // Removes the tree, then gives up the claim on it.
   void remove();
   const std::string& root() const { return root_; }
 
@@ -67,25 +79,39 @@ class IioMirror {
   struct Device {
     std::string path;
     int fd = -1;                                     // the directory, held open
+    int watch = -1;                                  // its inotify watch
     std::array<std::string, kRawValues> raw_text{};  // what each raw file holds now
     bool failing = false;  // warn once per outage of this directory, not 70 times a second
+    bool removed = false;  // something in it was removed under us: repair before writing to it
   };
 
   void write(Device& d, const char* attr, std::string_view value);
   void write_raw(Device& d, RawValue v, long long value);
   bool replace(Device& d, const char* attr, std::string_view text);
   void failed(Device& d, const char* attr, const char* what);
-  std::string read_attr(const Device& d, const char* attr) const;
+  // The file's text, or nullopt when it does not exist.
+  std::optional<std::string> read_attr(const Device& d, const char* attr) const;
+  // Writes device `index`'s files that do not change; with `only_missing`,
+  // just those that are not there. Returns how many it wrote.
+  int write_constants(std::size_t index, bool only_missing);
+  void open_device(Device& d);
+  void watch(Device& d);
+  void notice_removals();
+  void repair();
   void close_dirs();
 
   std::string root_;
   const config::DaemonConfig& config_;
+  PathLock lock_;
   std::vector<SensorInfo> sensors_;
   std::vector<Device> devices_;  // [0] the fused IMU, [1..N] the sensors
   std::string written_gyro_bw_, written_accel_bw_;
   mode_t umask_ = 022;
   bool created_ = false;
   bool gyro_bw_empty_ = false, accel_bw_empty_ = false;  // that file was empty at the last poll
+  int inotify_fd_ = -1;  // -1: no inotify; removals are then noticed when a write fails
+  int root_watch_ = -1;
+  int removals_waiting_ = 0;  // polls the repair has waited for a removal still going on
 };
 
 }  // namespace imufuse::daemon

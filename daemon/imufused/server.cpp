@@ -11,10 +11,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <filesystem>
 #include <stdexcept>
-
-#include "log.hpp"
 
 namespace imufuse::daemon {
 
@@ -68,9 +65,10 @@ bool in_group(uid_t uid, gid_t primary, gid_t wanted) {
   return false;
 }
 
-// A socket file left by a daemon that died: nobody answers on it.
+// A socket file left by a daemon that died: nobody answers on it. (Not
+// blocking: a live daemon's full backlog must not hold up this one's start.)
 bool stale_socket(const std::string& path) {
-  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd < 0) return false;
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
@@ -94,16 +92,23 @@ Server::Server(asio::io_context& io, SessionHost& host, const config::SocketConf
     acceptor_.assign(stream(), SD_LISTEN_FDS_START);
     activated_ = true;
     path_ = "(socket activation)";
-  } else {
-    if (path_.size() >= sizeof(sockaddr_un::sun_path))
-      throw std::runtime_error("socket.path: longer than " + std::to_string(sizeof(sockaddr_un::sun_path) - 1) +
-                               " bytes: " + path_);
-    std::error_code ec;
-    std::filesystem::create_directories(std::filesystem::path(path_).parent_path(), ec);
+    return;
+  }
+  if (path_.size() >= sizeof(sockaddr_un::sun_path))
+    throw std::runtime_error("socket.path: longer than " + std::to_string(sizeof(sockaddr_un::sun_path) - 1) +
+                             " bytes: " + path_);
+  PathLock::Failure why;
+  if (!lock_.acquire(path_, &why)) throw std::runtime_error(why.describe("socket.path", path_));
+}
+
+void Server::listen() {
+  if (!activated_) {
     struct stat st{};
     if (::lstat(path_.c_str(), &st) == 0) {
+      // Ours by the lock: a socket file here is a dead daemon's, unless some
+      // other program (or an imufused without the lock) is listening on it.
       if (!S_ISSOCK(st.st_mode)) throw std::runtime_error("socket.path: " + path_ + " exists and is not a socket");
-      if (!stale_socket(path_)) throw std::runtime_error("socket.path: " + path_ + ": another imufused is listening");
+      if (!stale_socket(path_)) throw std::runtime_error("socket.path: " + path_ + ": another program is listening");
       ::unlink(path_.c_str());
     }
     boost::system::error_code bec;
@@ -113,12 +118,12 @@ Server::Server(asio::io_context& io, SessionHost& host, const config::SocketConf
     created_file_ = true;
     acceptor_.listen(asio::socket_base::max_listen_connections, bec);
     if (bec) throw std::runtime_error("socket.path: cannot listen on " + path_ + ": " + bec.message());
-    if (::chmod(path_.c_str(), config.mode) != 0)
+    if (::chmod(path_.c_str(), config_.mode) != 0)
       log_warning("socket.mode: chmod %s: %s", path_.c_str(), std::strerror(errno));
-    if (auto gid = group_id(config.group); gid && ::chown(path_.c_str(), static_cast<uid_t>(-1), *gid) != 0)
+    if (auto gid = group_id(config_.group); gid && ::chown(path_.c_str(), static_cast<uid_t>(-1), *gid) != 0)
       log_warning("socket.group: chown %s: %s", path_.c_str(), std::strerror(errno));
-    else if (!config.group.empty() && !gid)
-      log_warning("socket.group: no group '%s'", config.group.c_str());
+    else if (!config_.group.empty() && !gid)
+      log_warning("socket.group: no group '%s'", config_.group.c_str());
   }
   accept();
 }
@@ -163,23 +168,37 @@ void Server::accept() {
     }
     prune();
     PeerCredentials peer = credentials(socket);
-    auto session = std::make_shared<Session>(std::move(socket), host_, peer,
-                                             static_cast<std::size_t>(config_.queue_depth));
-    if (sessions_.size() >= static_cast<std::size_t>(config_.max_clients)) {
-      std::string msg;
-      codec::encode_error("too many clients (socket.max_clients = " + std::to_string(config_.max_clients) + ")", msg);
-      session->send_message(std::move(msg));
-      log_warning("refused a client (uid %u): socket.max_clients = %d reached", static_cast<unsigned>(peer.uid),
-                  config_.max_clients);
-      session->close_after_flush();
-    } else {
-      log_debug("client connected: pid %d uid %u%s", static_cast<int>(peer.pid), static_cast<unsigned>(peer.uid),
-                peer.admin ? " (admin)" : "");
-      sessions_.push_back(session);
-      session->start();
-    }
+    const auto idle = std::chrono::duration_cast<std::chrono::nanoseconds>(
+        std::chrono::duration<double>(config_.idle_timeout_s));
+    admit_or_refuse(std::make_shared<Session>(std::move(socket), host_, peer,
+                                              static_cast<std::size_t>(config_.queue_depth), idle));
     accept();
   });
+}
+
+void Server::admit_or_refuse(std::shared_ptr<Session> session) {
+  const PeerCredentials& peer = session->peer();
+  std::size_t same_uid = 0;
+  for (const auto& s : sessions_) same_uid += !s->peer().admin && s->peer().uid == peer.uid;
+  const Admission a = admit(config_, sessions_.size(), same_uid, peer.admin);
+  if (a != Admission::Admitted) {
+    const std::string why = refusal_reason(a, config_, peer.uid);
+    std::string msg;
+    codec::encode_error(why, msg);
+    session->send_message(std::move(msg));
+    session->close_after_flush();
+    if (refusal_log_.allow(steady_now_ns())) {
+      const auto more = refusal_log_.suppressed();
+      log_warning("refused a client (pid %d, uid %u): %s%s", static_cast<int>(peer.pid),
+                  static_cast<unsigned>(peer.uid), why.c_str(),
+                  more ? (" (and " + std::to_string(more) + " more since the last such line)").c_str() : "");
+    }
+    return;
+  }
+  log_debug("client connected: pid %d uid %u%s", static_cast<int>(peer.pid), static_cast<unsigned>(peer.uid),
+            peer.admin ? " (admin)" : "");
+  sessions_.push_back(session);
+  session->start();
 }
 
 void Server::prune() {
@@ -225,6 +244,7 @@ void Server::shutdown() {
     ::unlink(path_.c_str());
     created_file_ = false;
   }
+  lock_.release();  // after the unlink: until then the path is ours
 }
 
 }  // namespace imufuse::daemon

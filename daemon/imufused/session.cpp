@@ -1,17 +1,22 @@
 #include "session.hpp"
 
+#include <cstdio>
+
 #include "log.hpp"
 
 namespace imufuse::daemon {
 
 namespace asio = boost::asio;
 
-Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::size_t queue_depth)
+Session::Session(Socket socket, SessionHost& host, PeerCredentials peer, std::size_t queue_depth,
+                 std::chrono::nanoseconds idle_timeout)
     : socket_(std::move(socket)),
       host_(host),
       peer_(peer),
       queue_depth_(queue_depth),
-      budget_timer_(socket_.get_executor()) {
+      budget_timer_(socket_.get_executor()),
+      idle_timeout_(idle_timeout),
+      idle_timer_(socket_.get_executor()) {
   // write_some() must never block the I/O thread: see write_next().
   boost::system::error_code ec;
   socket_.non_blocking(true, ec);
@@ -26,6 +31,8 @@ void Session::start() {
   std::string line;
   codec::encode_version(host_.version(), line);
   enqueue(std::move(line), false);
+  last_command_ns_ = steady_now_ns();
+  arm_idle_timer(last_command_ns_ + idle_timeout_.count());
   read();
 }
 
@@ -33,14 +40,56 @@ void Session::close() {
   if (!open_) return;
   open_ = false;
   budget_timer_.cancel();
+  idle_timer_.cancel();
   boost::system::error_code ec;
   socket_.shutdown(Socket::shutdown_both, ec);
   socket_.close(ec);
 }
 
 void Session::close_after_flush() {
-  closing_after_write_ = true;
+  if (!closing_after_write_) {
+    closing_after_write_ = true;
+    // A client that does not read gets the idle timeout to take what is left.
+    closing_since_ns_ = steady_now_ns();
+    arm_idle_timer(closing_since_ns_ + idle_timeout_.count());
+  }
   if (!writing_ && !corked_) write_next();  // closes once the queue is empty
+}
+
+void Session::arm_idle_timer(std::int64_t deadline_ns) {
+  if (idle_timeout_.count() <= 0 || idle_timer_armed_ || !open_) return;
+  idle_timer_armed_ = true;
+  idle_timer_.expires_at(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline_ns)));
+  idle_timer_.async_wait([this, self = shared_from_this()](boost::system::error_code ec) {
+    idle_timer_armed_ = false;
+    if (!ec && open_) on_idle_timer();
+  });
+}
+
+void Session::on_idle_timer() {
+  const std::int64_t now = steady_now_ns(), timeout = idle_timeout_.count();
+  if (closing_after_write_) {
+    if (now - closing_since_ns_ >= timeout) close();
+    else arm_idle_timer(closing_since_ns_ + timeout);
+    return;
+  }
+  if (watching_) return;  // an unwatch arms it again
+  // Commands it sent that wait in the server (the command budget, or its
+  // replies it has not read) are not silence.
+  if (!reading_) last_command_ns_ = now;
+  if (now - last_command_ns_ < timeout) {
+    arm_idle_timer(last_command_ns_ + timeout);
+    return;
+  }
+  char why[160];
+  std::snprintf(why, sizeof why,
+                "idle: no command and no watch for %g s (socket.idle_timeout); closing the connection",
+                std::chrono::duration<double>(idle_timeout_).count());
+  std::string msg;
+  codec::encode_error(why, msg);
+  send_json(std::move(msg));
+  log_debug("closed an idle client: pid %d uid %u", static_cast<int>(peer_.pid), static_cast<unsigned>(peer_.uid));
+  close_after_flush();
 }
 
 void Session::uncork() {
@@ -49,7 +98,9 @@ void Session::uncork() {
 
 void Session::read() {
   auto self = shared_from_this();
+  reading_ = true;
   socket_.async_read_some(asio::buffer(read_buf_), [this, self](boost::system::error_code ec, std::size_t n) {
+    reading_ = false;
     if (ec == asio::error::eof && open_) {
       // The client shut down its side (socat and nc do at the end of their
       // input). A watch goes on until it closes the socket; otherwise the
@@ -97,6 +148,7 @@ void Session::pump_lines() {
       return;  // no more reads: the connection ends once the error is out
     }
     budget_.spend();
+    last_command_ns_ = now;
     handle_line(line);
     if (!open_) return;
   }
@@ -127,6 +179,7 @@ void Session::handle_line(std::string_view line) {
     send_json(std::move(out));
     watching_ = false;
     watch_ = {};
+    arm_idle_timer(last_command_ns_ + idle_timeout_.count());
     return;
   } else if (std::holds_alternative<codec::StatusCommand>(cmd)) {
     codec::StatusReport r = host_.status();

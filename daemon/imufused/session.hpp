@@ -1,12 +1,16 @@
 // One client connection: reads newline-delimited JSON commands, streams
 // samples, and never lets a slow reader hold anyone up (a bounded queue that
-// drops its oldest samples, and tells the client how many).
+// drops its oldest samples, and tells the client how many). A connection that
+// neither watches nor sends a command for the idle timeout is closed with an
+// ERROR saying so (docs/protocol.md, "Connections"), and so is one that does
+// not take its last message within that time.
 #pragma once
 
 #include <sys/types.h>
 
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it under C++20
 #include <boost/asio.hpp>
+#include <chrono>
 #include <deque>
 #include <memory>
 #include <string>
@@ -29,7 +33,9 @@ class Session : public std::enable_shared_from_this<Session> {
  public:
   using Socket = boost::asio::local::stream_protocol::socket;
 
-  Session(Socket socket, SessionHost& host, PeerCredentials peer, std::size_t queue_depth);
+  // `idle_timeout` 0: never.
+  Session(Socket socket, SessionHost& host, PeerCredentials peer, std::size_t queue_depth,
+          std::chrono::nanoseconds idle_timeout = {});
 
   void start();
   void close();
@@ -72,6 +78,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void enqueue(std::string msg, bool is_sample);
   void write_next();
   void send_json(std::string line);  // as a line, or as a JSON frame in binary mode
+  void arm_idle_timer(std::int64_t deadline_ns);
+  void on_idle_timer();
 
   Socket socket_;
   SessionHost& host_;
@@ -82,6 +90,13 @@ class Session : public std::enable_shared_from_this<Session> {
   TokenBucket budget_{kCommandsPerSecond, kCommandBurst};
   boost::asio::steady_timer budget_timer_;
   bool waiting_for_replies_ = false;  // stopped reading until the client reads
+  bool reading_ = false;  // a read is outstanding: no command of the client's waits in the server
+
+  std::chrono::nanoseconds idle_timeout_;
+  boost::asio::steady_timer idle_timer_;
+  bool idle_timer_armed_ = false;
+  std::int64_t last_command_ns_ = 0;  // or the connection's start
+  std::int64_t closing_since_ns_ = 0;
 
   bool watching_ = false;
   codec::WatchCommand watch_{};

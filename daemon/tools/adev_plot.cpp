@@ -310,35 +310,41 @@ std::optional<PlotFormat> plot_format_for(const std::string& path) {
   return std::nullopt;
 }
 
-bool write_adev_plot(const std::string& path, std::span<const AdevCurve> curves,
-                     const std::string& subtitle, std::string* err) {
-  const auto format = plot_format_for(path);
-  if (!format) {
-    *err = path + ": the plot must be a .svg or .png file";
-    return false;
-  }
+namespace {
+
+// Cairo's stream writer: the bytes go into a string.
+cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
+}
+
+}  // namespace
+
+bool render_adev_plot(PlotFormat format, std::span<const AdevCurve> curves, const std::string& subtitle,
+                      std::string& bytes, std::string* err) {
+  bytes.clear();
   Frame f;
   if (!frame_for(curves, f)) {
-    *err = path + ": nothing to plot (no positive Allan deviation)";
+    *err = "nothing to plot (no positive Allan deviation)";
     return false;
   }
   cairo_surface_t* surface =
-      *format == PlotFormat::Svg
-          ? cairo_svg_surface_create(path.c_str(), kWidth, kHeight)
+      format == PlotFormat::Svg
+          ? cairo_svg_surface_create_for_stream(append_bytes, &bytes, kWidth, kHeight)
           : cairo_image_surface_create(CAIRO_FORMAT_ARGB32, static_cast<int>(kWidth * kPngScale),
                                        static_cast<int>(kHeight * kPngScale));
   cairo_t* cr = cairo_create(surface);
-  if (*format == PlotFormat::Png) cairo_scale(cr, kPngScale, kPngScale);
+  if (format == PlotFormat::Png) cairo_scale(cr, kPngScale, kPngScale);
   draw(cr, curves, f, subtitle);
   cairo_status_t status = cairo_status(cr);
   cairo_destroy(cr);
-  if (status == CAIRO_STATUS_SUCCESS && *format == PlotFormat::Png)
-    status = cairo_surface_write_to_png(surface, path.c_str());
+  if (status == CAIRO_STATUS_SUCCESS && format == PlotFormat::Png)
+    status = cairo_surface_write_to_png_stream(surface, append_bytes, &bytes);
   cairo_surface_finish(surface);
   if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface);
   cairo_surface_destroy(surface);
   if (status != CAIRO_STATUS_SUCCESS) {
-    *err = "cannot write " + path + ": " + cairo_status_to_string(status);
+    *err = std::string("cannot draw the plot: ") + cairo_status_to_string(status);
     return false;
   }
   return true;

@@ -1,6 +1,7 @@
 // The Allan deviation plot of `imufuse allan --plot`: log-log, one curve per
 // column with its fitted -1/2 line and N marked at tau = 1 s. Cairo, SVG or
-// PNG chosen by the file name.
+// PNG chosen by the file name. Drawn into memory: the caller writes the
+// bytes out with the command's other outputs, all or none.
 #pragma once
 
 #include <optional>
@@ -25,9 +26,9 @@ struct AdevCurve {
   std::string unit_per_s;  // its rate of change ("rad/s\u00b2"), for K
 };
 
-// Writes the plot. `subtitle` goes under the title (file, rate, grid).
-// Returns false with a one-line reason in *err.
-bool write_adev_plot(const std::string& path, std::span<const AdevCurve> curves,
-                     const std::string& subtitle, std::string* err);
+// Draws the plot into `bytes`. `subtitle` goes under the title (file, rate,
+// grid). Returns false with a one-line reason in *err.
+bool render_adev_plot(PlotFormat format, std::span<const AdevCurve> curves, const std::string& subtitle,
+                      std::string& bytes, std::string* err);
 
 }  // namespace imufuse::tools

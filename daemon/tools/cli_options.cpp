@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "quote.hpp"
 
 namespace imufuse::tools {
 
@@ -25,7 +26,9 @@ std::optional<int> parse_options(int argc, char** argv, const std::string& synop
     }
     po::notify(vm);
   } catch (const po::error& e) {
-    std::fprintf(stderr, "imufuse %s: %s (try 'imufuse %s --help')\n", argv[0], e.what(), argv[0]);
+    // Boost repeats the offending argument as typed: escaped like any input.
+    std::fprintf(stderr, "imufuse %s: %s (try 'imufuse %s --help')\n", argv[0],
+                 codec::escaped(e.what(), std::string_view::npos).c_str(), argv[0]);
     return kExitUsage;
   }
   return std::nullopt;

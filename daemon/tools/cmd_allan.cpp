@@ -10,19 +10,25 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "adev_plot.hpp"
+#include "atomic_output.hpp"
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "csv.hpp"
 #include "imufuse/fusion/allan.hpp"
 #include "kalibr_yaml.hpp"
+#include "quote.hpp"
+#include "time_column.hpp"
 
 namespace imufuse::tools {
 namespace {
 
 namespace allan = fusion::allan;
+using codec::escaped;
+using codec::quote;
 constexpr const char* kCmd = "allan";
 
 struct Options {
@@ -82,13 +88,16 @@ Status parse(int argc, char** argv, Options& o) {
       "       [--plot ADEV.svg|.png] [--kalibr IMU.yaml] [--covariance R.csv]\n\n"
       "Overlapping Allan deviation per column, and the noise terms read off it:\n"
       "N (white noise density, per sqrt(Hz), at tau = 1 s), B (bias instability,\n"
-      "min sigma / 0.664) and K (rate random walk, per s per sqrt(Hz), at tau = 3 s).";
+      "min sigma / 0.664) and K (rate random walk, per s per sqrt(Hz), at tau = 3 s).\n"
+      "A row may have at most " + std::to_string(codec::kMaxColumns) + " columns (and " +
+      std::to_string(codec::kMaxLineBytes) + " bytes); the outputs are written\n"
+      "together when all are ready, or none of them is.";
   // An empty positional description makes Boost reject stray arguments
   // instead of dropping them silently.
   const po::positional_options_description none;
   if (auto st = parse_options(argc, argv, synopsis, desc, vm, &none)) return st;
   if (o.taus != "octave" && o.taus != "decade" && o.taus != "all")
-    return fail(kCmd, "--taus must be octave, decade or all, not '" + o.taus + "'", kExitUsage);
+    return fail(kCmd, "--taus must be octave, decade or all, not " + quote(o.taus), kExitUsage);
   if (vm.count("rate") && !(o.rate > 0 && std::isfinite(o.rate)))
     return fail(kCmd, "--rate must be a positive number of Hz", kExitUsage);
   if (!o.plot.empty() && !plot_format_for(o.plot))
@@ -101,24 +110,23 @@ Status parse(int argc, char** argv, Options& o) {
 Status choose_columns(const Options& o, std::vector<std::string>& wanted, bool& need_t) {
   std::ifstream in(o.input);
   if (!in) return fail(kCmd, "cannot open " + o.input + ": " + std::strerror(errno), kExitNoInput);
-  std::string line, lead;
-  while (std::getline(in, line) && trimmed(line).empty()) lead += '\n';  // keeps line numbers
-  std::istringstream first(lead + line + "\n");
   codec::NumericTable head;
   std::string err;
-  if (!codec::load_numeric_table(first, o.input, {}, head, &err)) return fail(kCmd, err, kExitData);
+  if (!codec::load_numeric_header(in, o.input, head, &err)) return fail(kCmd, err, kExitData);
   if (!o.columns.empty()) {
+    // Sets, not searches: linear however wide the file and the list.
+    const std::unordered_set<std::string> names(head.names.begin(), head.names.end());
+    std::unordered_set<std::string> chosen;
     std::stringstream list(o.columns);
     std::string item;
     while (std::getline(list, item, ',')) {
       item = trimmed(item);
-      if (item.empty()) return fail(kCmd, "--columns: empty column name in '" + o.columns + "'", kExitUsage);
-      if (std::find(head.names.begin(), head.names.end(), item) == head.names.end()) {
-        std::string all;
-        for (const auto& n : head.names) all += (all.empty() ? "" : ",") + n;
-        return fail(kCmd, o.input + ": no column '" + item + "' (columns: " + all + ")", kExitUsage);
-      }
-      if (std::find(wanted.begin(), wanted.end(), item) == wanted.end()) wanted.push_back(item);
+      if (item.empty()) return fail(kCmd, "--columns: empty column name in " + quote(o.columns), kExitUsage);
+      if (!names.count(item)) return fail(kCmd, codec::csv_missing_column(o.input, item, head.names), kExitUsage);
+      // Twice is a slip (a,a for a,b): analysing one column twice hides it.
+      if (!chosen.insert(item).second)
+        return fail(kCmd, "--columns: column " + quote(item) + " is given twice", kExitUsage);
+      wanted.push_back(item);
     }
   } else {
     for (const auto& n : head.names)
@@ -136,10 +144,8 @@ Status rate_from_t(const std::vector<double>& t, const std::string& path, double
   std::size_t gap_at = 0;
   double gap = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
-    if (std::isnan(t[i]))
-      return fail(kCmd, path + ": empty t cell in data row " + std::to_string(i + 1), kExitData);
-    if (i && !(t[i] > t[i - 1]))
-      return fail(kCmd, path + ": t does not increase at data row " + std::to_string(i + 1), kExitData);
+    if (const std::string why = time_step_error(i ? t[i - 1] : NAN, t[i]); !why.empty())
+      return fail(kCmd, path + ": data row " + std::to_string(i + 1) + ": " + why, kExitData);
     if (i && t[i] - t[i - 1] > gap) gap = t[i] - t[i - 1], gap_at = i;
   }
   const double dt = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
@@ -178,7 +184,7 @@ Status load(const Options& o, Input& in) {
     std::vector<double>& y = table.columns[c];
     for (std::size_t r = 0; r < y.size(); ++r)
       if (std::isnan(y[r]))
-        return fail(kCmd, o.input + ": column '" + wanted[c] + "' has an empty cell in data row " +
+        return fail(kCmd, o.input + ": column " + quote(wanted[c]) + " has an empty cell in data row " +
                               std::to_string(r + 1) + " (ADEV needs every sample)", kExitData);
     in.columns.push_back({wanted[c], std::move(y), {}, {}});
   }
@@ -199,7 +205,7 @@ void analyse(Input& in, const std::vector<std::size_t>& ms) {
   for (std::size_t c = 0; c < in.columns.size(); ++c) {
     Column& col = in.columns[c];
     if (long_input)
-      std::fprintf(stderr, "imufuse allan: %s (%zu/%zu)\n", col.name.c_str(), c + 1, in.columns.size());
+      std::fprintf(stderr, "imufuse allan: %s (%zu/%zu)\n", escaped(col.name).c_str(), c + 1, in.columns.size());
     col.adev = allan::overlapping_adev(col.y, in.fs, ms);
     col.fit = allan::fit_noise(col.adev);
   }
@@ -214,7 +220,7 @@ Status white_covariance_matrix(Input& in, const std::vector<std::size_t>& ms,
   double lo = 0, hi = INFINITY;
   for (const Column& c : in.columns) {
     if (!c.fit.N_found)
-      return fail(kCmd, "--covariance: column '" + c.name + "' has no white-noise (-1/2) region", kExitData);
+      return fail(kCmd, "--covariance: column " + quote(c.name) + " has no white-noise (-1/2) region", kExitData);
     lo = std::max(lo, c.fit.N_tau_min), hi = std::min(hi, c.fit.N_tau_max);
   }
   std::vector<std::size_t> white_ms;
@@ -225,7 +231,7 @@ Status white_covariance_matrix(Input& in, const std::vector<std::size_t>& ms,
     std::string ranges;
     for (const Column& c : in.columns) {
       char buf[96];
-      std::snprintf(buf, sizeof buf, "%s%s %.3g-%.3g s", ranges.empty() ? "" : ", ", c.name.c_str(),
+      std::snprintf(buf, sizeof buf, "%s%s %.3g-%.3g s", ranges.empty() ? "" : ", ", escaped(c.name).c_str(),
                     c.fit.N_tau_min, c.fit.N_tau_max);
       ranges += buf;
     }
@@ -284,11 +290,17 @@ Status kalibr_terms(const Input& in, const std::string& kind, KalibrTerm& n, Kal
   return std::nullopt;
 }
 
-Status write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (out) out << text;
-  if (out) out.close();
-  if (!out) return fail(kCmd, "cannot write " + path + ": " + std::strerror(errno), kExitCantCreate);
+// The output files, opened (as temporaries) before the analysis so that an
+// unwritable one is found at once, and committed together at the end.
+struct Outputs {
+  AtomicOutput adev, plot, kalibr, covariance;
+};
+
+Status open_outputs(const Options& o, Outputs& out) {
+  const std::pair<const std::string*, AtomicOutput*> files[] = {
+      {&o.output, &out.adev}, {&o.plot, &out.plot}, {&o.kalibr, &out.kalibr}, {&o.covariance, &out.covariance}};
+  for (const auto& [path, file] : files)
+    if (!path->empty() && !file->open(*path)) return fail(kCmd, file->error(), kExitCantCreate);
   return std::nullopt;
 }
 
@@ -301,13 +313,16 @@ std::string g4(double v) {
 void print_table(const Options& o, const Input& in) {
   std::printf("%s: %zu samples at %.6g Hz (%s), %s taus\n", o.input.c_str(), in.samples, in.fs,
               in.rate_source.c_str(), o.taus.c_str());
+  // Names as the file spells them, less any control bytes.
+  std::vector<std::string> names;
+  for (const Column& c : in.columns) names.push_back(escaped(c.name, std::string::npos));
   std::size_t w = 6;
-  for (const Column& c : in.columns) w = std::max(w, c.name.size());
+  for (const auto& n : names) w = std::max(w, n.size());
   const int iw = static_cast<int>(w);
   std::printf("%-*s  %-13s %-19s %-11s %-11s %s\n", iw, "column", "N /sqrt(Hz)", "white fit tau (s)",
               "B", "at tau (s)", "K /s/sqrt(Hz)");
-  for (const Column& c : in.columns) {
-    const auto& f = c.fit;
+  for (std::size_t i = 0; i < in.columns.size(); ++i) {
+    const auto& f = in.columns[i].fit;
     // A zero bound means fit_noise had no point resting on enough clusters.
     const bool fitted = f.N_found || f.N > 0;
     const std::string n = f.N_found ? g4(f.N) : fitted ? "< " + g4(f.N) : "-";
@@ -315,7 +330,7 @@ void print_table(const Options& o, const Input& in) {
                              : fitted  ? "no -1/2 region"
                                        : "too few samples";
     const std::string k = f.K_found ? g4(f.K) : fitted ? "< " + g4(f.K) + " (no +1/2 region)" : "-";
-    std::printf("%-*s  %-13s %-19s %-11s %-11s %s\n", iw, c.name.c_str(), n.c_str(), span.c_str(),
+    std::printf("%-*s  %-13s %-19s %-11s %-11s %s\n", iw, names[i].c_str(), n.c_str(), span.c_str(),
                 fitted ? g4(f.B).c_str() : "-", fitted ? g4(f.tau_B).c_str() : "-", k.c_str());
   }
   std::printf("units: N in the column's unit per sqrt(Hz) (gyro: rad/s/sqrt(Hz), accel: m/s^2/sqrt(Hz)),\n"
@@ -330,6 +345,8 @@ int cmd_allan(int argc, char** argv) {
   if (auto st = parse(argc, argv, o)) return *st;
   Input in;
   if (auto st = load(o, in)) return *st;
+  Outputs out;
+  if (auto st = open_outputs(o, out)) return *st;
   const auto ms = allan::cluster_sizes(in.samples, grid_of(o.taus));
   // sum over m of (N - 2m + 1) ~ N^2/4 for the full grid.
   const double work = static_cast<double>(in.samples) * static_cast<double>(in.samples) / 4;
@@ -350,12 +367,7 @@ int cmd_allan(int argc, char** argv) {
     imu.update_rate = in.fs;
     imu.source = "imufuse allan on " + o.input + ": overlapping ADEV, worst of the x/y/z axes";
   }
-
-  if (auto st = write_file(o.output, format_adev_csv(in))) return *st;
-  if (!o.covariance.empty())
-    if (auto st = write_file(o.covariance, format_covariance_csv(in, r))) return *st;
-  if (!o.kalibr.empty())
-    if (auto st = write_file(o.kalibr, format_kalibr_yaml(imu))) return *st;
+  std::string plot;
   if (!o.plot.empty()) {
     std::vector<AdevCurve> curves;
     for (const Column& c : in.columns) {
@@ -366,7 +378,20 @@ int cmd_allan(int argc, char** argv) {
     std::snprintf(sub, sizeof sub, "%s \u2014 %zu samples at %.6g Hz, %s \u03c4 grid", o.input.c_str(),
                   in.samples, in.fs, o.taus.c_str());
     std::string err;
-    if (!write_adev_plot(o.plot, curves, sub, &err)) return fail(kCmd, err, kExitCantCreate);
+    if (!render_adev_plot(*plot_format_for(o.plot), curves, sub, plot, &err))
+      return fail(kCmd, o.plot + ": " + err, kExitData);
+  }
+
+  // All the files or none.
+  bool ok = out.adev.write(format_adev_csv(in));
+  if (ok && out.covariance.is_open()) ok = out.covariance.write(format_covariance_csv(in, r));
+  if (ok && out.kalibr.is_open()) ok = out.kalibr.write(format_kalibr_yaml(imu));
+  if (ok && out.plot.is_open()) ok = out.plot.write(plot);
+  std::string err;
+  if (!ok || !commit_all({&out.adev, &out.covariance, &out.kalibr, &out.plot}, &err)) {
+    for (const AtomicOutput* f : {&out.adev, &out.covariance, &out.kalibr, &out.plot})
+      if (err.empty()) err = f->error();
+    return fail(kCmd, err, kExitCantCreate);
   }
   print_table(o, in);
   return kExitOk;

@@ -1,12 +1,15 @@
 // imufuse fuse: a raw recording through the same Pipeline the daemon runs.
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <optional>
 #include <sstream>
 
+#include "atomic_output.hpp"
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "csv.hpp"
@@ -14,7 +17,9 @@
 #include "imufuse/fusion/noise_estimate.hpp"
 #include "imufuse/fusion/pipeline.hpp"
 #include "number_list.hpp"
+#include "quote.hpp"
 #include "raw_layout.hpp"
+#include "time_column.hpp"
 
 namespace imufuse::tools {
 namespace {
@@ -33,6 +38,16 @@ constexpr const char* kSynopsis =
     "fused gyro_{x,y,z} and accel_{x,y,z} present in the input, used (bitmask of the\n"
     "sensors that contributed), and any true_* columns copied through. Without noise\n"
     "densities (options or --config) each sensor's is estimated from the data.";
+
+// The rules on the input, from where they live.
+std::string help_text() {
+  char tolerance[16];
+  std::snprintf(tolerance, sizeof tolerance, "%g %%", 100 * kRateTolerance);
+  return std::string(kSynopsis) +
+         "\nEvery row needs a t that increases, and --rate must agree with the median\n"
+         "spacing of t (within " + tolerance + ") over the rows read first; a row may have at most\n" +
+         std::to_string(codec::kMaxColumns) + " columns. FUSED.csv appears only once it is complete.";
+}
 
 // Rows kept in memory for the noise estimate: up to a minute of data.
 std::size_t estimate_rows(double rate) { return static_cast<std::size_t>(std::max(2000.0, 60 * rate)); }
@@ -102,7 +117,7 @@ int cmd_fuse(int argc, char** argv) {
       ("discretization", po::value(&disc), "exact (default) | paper")
       ("method", po::value(&method), "kf (default) | average | average-lowpass");
   po::variables_map vm;
-  if (auto status = parse_options(argc, argv, kSynopsis, desc, vm)) return *status;
+  if (auto status = parse_options(argc, argv, help_text(), desc, vm)) return *status;
 
   try {
     if (!(o.rate > 0) || !std::isfinite(o.rate)) return fail(cmd, "--rate must be positive", kExitUsage);
@@ -114,12 +129,12 @@ int cmd_fuse(int argc, char** argv) {
       if (method == "kf") o.method = fusion::Method::Kf;
       else if (method == "average") o.method = fusion::Method::Average;
       else if (method == "average-lowpass") o.method = fusion::Method::AverageLowpass;
-      else return fail(cmd, "--method: '" + method + "' is not kf, average or average-lowpass", kExitUsage);
+      else return fail(cmd, "--method: " + codec::quote(method) + " is not kf, average or average-lowpass", kExitUsage);
     }
     if (vm.count("discretization")) {
       if (disc == "exact") o.disc = fusion::Discretization::Exact;
       else if (disc == "paper") o.disc = fusion::Discretization::Paper;
-      else return fail(cmd, "--discretization: '" + disc + "' is not exact or paper", kExitUsage);
+      else return fail(cmd, "--discretization: " + codec::quote(disc) + " is not exact or paper", kExitUsage);
     }
   } catch (const std::invalid_argument& e) {
     return fail(cmd, e.what(), kExitUsage);
@@ -161,13 +176,39 @@ int cmd_fuse(int argc, char** argv) {
     if (!a_nd.empty()) dc.sensors[i].accel_noise_density.fill(a_nd[i]);
   }
 
-  // Rows read ahead: they feed the noise estimate when one is needed.
+  // Every row through here: the reader's checks, then t's (time_column.hpp).
+  using Status = codec::CsvReader::Status;
+  double last_t = fusion::kNaN;
+  std::string row_error;
+  auto next_row = [&](std::vector<double>& r) {
+    const Status got = reader->next(r);
+    if (got == Status::Error) row_error = reader->error();
+    if (got != Status::Row || layout.t_col < 0) return got;
+    const double t = r[static_cast<std::size_t>(layout.t_col)];
+    if (const std::string why = time_step_error(last_t, t); !why.empty()) {
+      row_error = o.in + ":" + std::to_string(reader->line_number()) +
+                  (std::isnan(t) ? ":" + std::to_string(layout.t_col + 1) + " (t)" : "") + ": " + why;
+      return Status::Error;
+    }
+    last_t = t;
+    return Status::Row;
+  };
+
+  // Rows read ahead: they feed the noise estimate when one is needed, and
+  // hold the spacing of t that --rate must agree with.
   std::vector<std::vector<double>> head;
   std::vector<double> row;
-  codec::CsvReader::Status st = codec::CsvReader::Status::Row;
+  Status st = Status::Row;
   const std::size_t ahead = estimate_rows(o.rate);
-  while (head.size() < ahead && (st = reader->next(row)) == codec::CsvReader::Status::Row) head.push_back(row);
-  if (st == codec::CsvReader::Status::Error) return fail(cmd, reader->error(), kExitData);
+  while (head.size() < ahead && (st = next_row(row)) == Status::Row) head.push_back(row);
+  if (st == Status::Error) return fail(cmd, row_error, kExitData);
+  if (head.empty()) return fail(cmd, o.in + ": no samples (a header and no data rows)", kExitData);
+  if (layout.t_col >= 0) {
+    std::vector<double> t;
+    for (const auto& r : head) t.push_back(r[static_cast<std::size_t>(layout.t_col)]);
+    if (const std::string why = rate_disagreement(o.rate, median_spacing(t)); !why.empty())
+      return fail(cmd, why + " in the first " + std::to_string(head.size()) + " rows of " + o.in, kExitUsage);
+  }
 
   bool missing = false;
   for (int i = 0; i < n; ++i)
@@ -215,8 +256,8 @@ int cmd_fuse(int argc, char** argv) {
   if (auto e = pipeline.configure(pc); e != fusion::PipelineError::None)
     return fail(cmd, fusion::pipeline_error_string(e), kExitUsage);
 
-  std::ofstream out(o.out, std::ios::binary | std::ios::trunc);
-  if (!out) return fail(cmd, o.out + ": cannot create: " + std::strerror(errno), kExitCantCreate);
+  AtomicOutput out;
+  if (!out.open(o.out)) return fail(cmd, out.error(), kExitCantCreate);
   std::vector<std::string> names{"t"};
   std::vector<int> out_channels, truth_cols;
   for (int c = 0; c < kChannels; ++c)
@@ -238,6 +279,7 @@ int cmd_fuse(int argc, char** argv) {
   fusion::ArraySample s;
   fusion::FusedSample f;
   std::size_t k = 0, next_report = 100000;
+  bool written = true;  // false from the first failed write on: out.error() says why
   auto emit = [&](const std::vector<double>& r) {
     const double t = layout.t_col >= 0 ? r[static_cast<std::size_t>(layout.t_col)] : static_cast<double>(k) / o.rate;
     layout.to_sample(r, static_cast<std::int64_t>(std::llround(t * 1e9)), s);
@@ -249,7 +291,7 @@ int cmd_fuse(int argc, char** argv) {
     for (int col : truth_cols) values[j++] = r[static_cast<std::size_t>(col)];
     codec::csv_format_row(values, buf);
     if (buf.size() > (1u << 20)) {
-      out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+      written = written && out.write(buf);
       buf.clear();
     }
     if (progress && ++k >= next_report) {
@@ -261,18 +303,14 @@ int cmd_fuse(int argc, char** argv) {
   };
   for (const auto& r : head) emit(r);
   head.clear();
-  if (st == codec::CsvReader::Status::Row) {
-    while ((st = reader->next(row)) == codec::CsvReader::Status::Row) emit(row);
-    if (st == codec::CsvReader::Status::Error) {
-      out.close();
-      std::remove(o.out.c_str());  // no half-written output
-      return fail(cmd, reader->error(), kExitData);
-    }
+  if (st == Status::Row) {
+    while (written && (st = next_row(row)) == Status::Row) emit(row);
+    // The output is not committed: it goes, and nothing is left half-written.
+    if (st == Status::Error) return fail(cmd, row_error, kExitData);
   }
-  out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-  out.flush();
+  written = written && out.write(buf) && out.commit();
   if (progress && k >= 100000) std::fprintf(stderr, "\rimufuse fuse: %zu samples\n", k);
-  if (!out) return fail(cmd, o.out + ": write failed", kExitCantCreate);
+  if (!written) return fail(cmd, out.error(), kExitCantCreate);
   return kExitOk;
 }
 

@@ -23,6 +23,7 @@
 #include "imufuse/drivers/mpu_array.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
 #include "imufuse/drivers/sim/vcd_trace.hpp"
+#include "quote.hpp"
 
 namespace imufuse::tools {
 namespace {
@@ -128,7 +129,7 @@ std::optional<Failure> open_gpio(const std::vector<std::string>& parts, const Op
     else if (p.rfind("int=", 0) == 0) ok = parse_offsets(p.substr(4), c.data_ready);
     else if (p == "pullup") c.pull_up = true;
     else ok = false;
-    if (!ok) return Failure{"bad gpio backend part '" + p + "'", kExitUsage};
+    if (!ok) return Failure{"bad gpio backend part " + codec::quote(p), kExitUsage};
   }
   if (c.scl.empty() || c.sda.empty()) return Failure{"gpio backend needs scl= and sda= lines", kExitUsage};
   be.gpio_port = std::make_unique<drv::GpiodLinePort>();
@@ -176,7 +177,7 @@ std::optional<Failure> open_backend(const Options& o, drv::MpuModel model, Backe
     if (list.empty()) return Failure{"i2c backend needs adapters: i2c:/dev/i2c-1,...", kExitUsage};
     return open_i2c(list, be);
   }
-  if (kind != "sim" && kind != "sim-wire") return Failure{"unknown backend '" + o.backend + "'", kExitUsage};
+  if (kind != "sim" && kind != "sim-wire") return Failure{"unknown backend " + codec::quote(o.backend), kExitUsage};
   std::size_t n = 4;
   bool shared = false;
   for (std::size_t i = 1; i < parts.size(); ++i) {
@@ -184,7 +185,7 @@ std::optional<Failure> open_backend(const Options& o, drv::MpuModel model, Backe
       shared = true;
     } else {
       n = std::strtoul(parts[i].c_str(), nullptr, 10);
-      if (n < 1 || n > drv::kMaxBuses) return Failure{"bad simulated bus count '" + parts[i] + "'", kExitUsage};
+      if (n < 1 || n > drv::kMaxBuses) return Failure{"bad simulated bus count " + codec::quote(parts[i]), kExitUsage};
     }
   }
   for (std::size_t b = 0; b < n; ++b) be.bus_names.push_back(kind + " bus " + std::to_string(b));
@@ -218,7 +219,7 @@ std::optional<Failure> inject_faults(const Options& o, Backend& be, std::vector<
     const auto colon = f.find(':');
     char* end = nullptr;
     const unsigned long b = std::strtoul(f.c_str(), &end, 10);
-    if (colon == std::string::npos || end != f.c_str() + colon) return Failure{"bad --sim-fault '" + f + "' (BUS:KIND)", kExitUsage};
+    if (colon == std::string::npos || end != f.c_str() + colon) return Failure{"bad --sim-fault " + codec::quote(f) + " (BUS:KIND)", kExitUsage};
     drv::sim::SimMpu* mpu = sim_mpu(be, b);
     if (!mpu) return Failure{"--sim-fault needs a simulated backend and an existing bus", kExitUsage};
     const std::string kind = f.substr(colon + 1);
@@ -229,7 +230,7 @@ std::optional<Failure> inject_faults(const Options& o, Backend& be, std::vector<
     else if (kind == "reset") resets.push_back(b);
     else if (kind == "stretch" && be.wire) mpu->faults().stretch_ns = 2000;
     else if (kind == "sda-low" && be.wire) be.wire->port().slave(b)->hold_sda_low(5);
-    else return Failure{"unknown --sim-fault kind '" + kind + "' for this backend", kExitUsage};
+    else return Failure{"unknown --sim-fault kind " + codec::quote(kind) + " for this backend", kExitUsage};
   }
   return std::nullopt;
 }
@@ -292,7 +293,7 @@ void print_counters(std::size_t b, const drv::MpuDriver& d) {
 
 int run(const Options& o) {
   const auto model = drv::parse_mpu_model(o.model.c_str());
-  if (!model) return fail(kCmd, "unknown --model '" + o.model + "'", kExitUsage);
+  if (!model) return fail(kCmd, "unknown --model " + codec::quote(o.model), kExitUsage);
   Backend be;
   if (auto f = open_backend(o, *model, be)) return fail(kCmd, f->message, f->status);
   std::vector<std::size_t> resets;

@@ -1,14 +1,12 @@
 // imufuse record: a stretch of the daemon's stream as a SPEC §5 CSV file that
 // `imufuse allan` and (with --raw) `imufuse fuse` read back.
-#include <fcntl.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 
+#include "atomic_output.hpp"
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "daemon_client.hpp"
@@ -25,59 +23,41 @@ constexpr const char* kSynopsis =
     "CSV file: t (s, CLOCK_MONOTONIC), gyro_{x,y,z} (rad/s), accel_{x,y,z} (m/s^2),\n"
     "used; --raw adds each sensor's calibrated gyro{i}_*, accel{i}_*, temp{i}, which\n"
     "`imufuse fuse` reads as a raw recording. Ctrl-C or SIGTERM ends the recording\n"
-    "early; either way the file is complete (whole rows only) and fsynced.";
+    "early, and so does the daemon going away; either way the file is complete\n"
+    "(whole rows only) and fsynced. It is written under a temporary name and takes\n"
+    "its own name only then, so FILE.csv is never a partial file; if writing fails\n"
+    "there is no FILE.csv at all.";
 
-// Rows are written at least this often, so a crash or a kill -9 loses little.
+// Rows go out at least this often, so memory stays small and a kill -9
+// leaves most of them in the temporary file.
 constexpr auto kWriteEvery = std::chrono::seconds(1);
 constexpr std::size_t kWriteAt = 1 << 16;
 // No sample for this long and the daemon is taken to have stalled.
 constexpr int kSampleTimeoutMs = 5000;
 
-// The output file, holding only whole rows at every moment: a write that
-// fails part way is cut back to the rows before it.
+// The output file: rows gathered in a buffer and written out in batches to
+// the temporary file, which finish() renames onto the target. After a
+// failed write nothing more is written, and nothing is committed.
 class CsvFile {
  public:
   explicit CsvFile(std::string path) : path_(std::move(path)) {}
-  ~CsvFile() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  bool open() {
-    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    return fd_ >= 0 || note("cannot create");
-  }
+  bool open() { return out_.open(path_); }
   std::string& buf() { return buf_; }
   // Writes the rows gathered so far.
-  bool commit() {
-    if (buf_.empty()) return true;
-    if (!write_all(fd_, buf_)) {
-      const int e = errno;
-      if (::ftruncate(fd_, committed_) != 0) {
-        // Nothing more to do: the error below is what matters.
-      }
-      errno = e;
-      return note("write failed");
-    }
-    committed_ += static_cast<off_t>(buf_.size());
+  bool flush() {
+    if (!failed_ && !buf_.empty()) failed_ = !out_.write(buf_);
     buf_.clear();
-    return true;
+    return !failed_;
   }
-  bool finish() {
-    const bool ok = commit() && (::fsync(fd_) == 0 || note("fsync failed"));
-    const int fd = std::exchange(fd_, -1);
-    return (::close(fd) == 0 || note("close failed")) && ok;
-  }
-  const std::string& error() const { return error_; }
+  bool finish() { return flush() && out_.commit(); }
+  bool failed() const { return failed_; }
+  const std::string& error() const { return out_.error(); }
 
  private:
-  bool note(const char* what) {
-    if (error_.empty()) error_ = path_ + ": " + what + ": " + std::strerror(errno);
-    return false;
-  }
   std::string path_;
-  int fd_ = -1;
-  off_t committed_ = 0;
+  AtomicOutput out_;
   std::string buf_;
-  std::string error_;
+  bool failed_ = false;
 };
 
 struct Outcome {
@@ -109,9 +89,8 @@ Outcome record(DaemonClient& client, bool raw, double seconds, CsvFile& file) {
   SampleCsv csv(raw ? client.version().sensors : 0);
   csv.header(file.buf());
   Outcome o;
-  // The header goes out at once: from the first moment the file is a valid,
-  // if empty, recording.
-  if (!file.commit()) return o;
+  // The header goes out at once: a full disk shows before the first sample.
+  if (!file.flush()) return o;
   const auto span_ns = static_cast<std::int64_t>(std::llround(seconds * 1e9));
   std::int64_t t0 = 0;
   auto last_write = std::chrono::steady_clock::now();
@@ -134,7 +113,7 @@ Outcome record(DaemonClient& client, bool raw, double seconds, CsvFile& file) {
           progress.update(o.seconds);
           const auto now = std::chrono::steady_clock::now();
           if (file.buf().size() >= kWriteAt || now - last_write >= kWriteEvery) {
-            if (!file.commit()) going = false;
+            if (!file.flush()) going = false;
             last_write = now;
           }
           break;
@@ -189,7 +168,9 @@ int cmd_record(int argc, char** argv) {
     CsvFile file(out_path);
     if (!file.open()) return fail(kCmd, file.error(), kExitCantCreate);
     const Outcome o = record(client, raw, seconds, file);
-    const bool written = file.error().empty() && file.finish();
+    // A recording cut short by the daemon is still a whole one, of fewer
+    // seconds, as after Ctrl-C: it is kept, and the status says why it ended.
+    const bool written = !file.failed() && file.finish();
     if (!written) return fail(kCmd, file.error(), kExitCantCreate);
     if (client.dropped() > 0)
       std::fprintf(stderr, "imufuse record: %s has gaps: imufused dropped %llu samples for this client\n",

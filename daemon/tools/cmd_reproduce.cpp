@@ -6,6 +6,7 @@
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "paper_experiments.hpp"
+#include "quote.hpp"
 
 namespace imufuse::tools {
 namespace {
@@ -118,7 +119,7 @@ int cmd_reproduce(int argc, char** argv) {
     if (item == "static") want_static = true;
     else if (item == "rate") want_rate = true;
     else if (item == "oscillate") want_osc = true;
-    else return fail(cmd, "--only: '" + item + "' is not static, rate or oscillate", kExitUsage);
+    else return fail(cmd, "--only: " + codec::quote(item) + " is not static, rate or oscillate", kExitUsage);
   }
 
   std::printf("imufuse reproduce: the paper's experiments on the simulated array\n");

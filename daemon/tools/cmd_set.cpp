@@ -9,6 +9,7 @@
 #include "client_messages.hpp"
 #include "commands.hpp"
 #include "daemon_client.hpp"
+#include "quote.hpp"
 
 namespace imufuse::tools {
 namespace {
@@ -33,7 +34,7 @@ bool full_parse(std::string_view s, auto& out) {
 // Fills `set` from NAME VALUE pairs; a one-line reason on failure.
 bool parse_settings(const std::vector<std::string>& args, codec::SetCommand& set, std::string& err) {
   if (args.empty() || args.size() % 2) {
-    err = args.empty() ? "nothing to set (try 'imufuse set --help')" : "'" + args.back() + "' needs a value";
+    err = args.empty() ? "nothing to set (try 'imufuse set --help')" : codec::quote(args.back()) + " needs a value";
     return false;
   }
   for (std::size_t i = 0; i < args.size(); i += 2) {
@@ -42,19 +43,19 @@ bool parse_settings(const std::vector<std::string>& args, codec::SetCommand& set
     if (name == "gyro-bandwidth" || name == "accel-bandwidth") {
       double hz = 0;
       if (!full_parse(value, hz) || !std::isfinite(hz) || !(hz > 0)) {
-        err = name + ": '" + value + "' is not a positive number of Hz";
+        err = name + ": " + codec::quote(value) + " is not a positive number of Hz";
         return false;
       }
       (name[0] == 'g' ? set.gyro_bandwidth_hz : set.accel_bandwidth_hz) = hz;
     } else if (name == "decimate") {
       std::uint32_t n = 0;
       if (!full_parse(value, n) || n < 1 || n > codec::kMaxDecimate) {
-        err = "decimate: '" + value + "' is not an integer from 1 to " + std::to_string(codec::kMaxDecimate);
+        err = "decimate: " + codec::quote(value) + " is not an integer from 1 to " + std::to_string(codec::kMaxDecimate);
         return false;
       }
       set.decimate = n;
     } else {
-      err = "unknown setting '" + name + "' (gyro-bandwidth, accel-bandwidth, decimate)";
+      err = "unknown setting " + codec::quote(name) + " (gyro-bandwidth, accel-bandwidth, decimate)";
       return false;
     }
   }

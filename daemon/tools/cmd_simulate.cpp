@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -16,16 +17,20 @@
 #include <string_view>
 #include <vector>
 
+#include "atomic_output.hpp"
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "csv.hpp"
 #include "imufuse/fusion/array_simulator.hpp"
 #include "noise_file.hpp"
+#include "quote.hpp"
 #include "raw_layout.hpp"
+#include "stream_output.hpp"
 
 namespace imufuse::tools {
 namespace {
 
+using codec::quote;
 using fusion::Fault;
 using fusion::kChannels;
 using fusion::MotionProfile;
@@ -34,7 +39,7 @@ constexpr const char* kCmd = "simulate";
 constexpr const char* kSynopsis =
     "imufuse simulate -o FILE [--sensors 4] [--rate 200] [--seconds S] [--seed N]\n"
     "         [--profile static|constant:DEG_S[:AXIS]|oscillate:AMP_DEG_S:PERIOD_S[:sine|square]]\n"
-    "         [--noise paper|FILE.toml] [--correlation RHO] [--fault IDX:KIND@T_S ...]\n\n"
+    "         [--noise paper|FILE.toml] [--correlation RHO] [--fault IDX:KIND@T_S ...] [--force]\n\n"
     "Writes the raw samples of a simulated IMU array and the truth as CSV: t, then\n"
     "gyro{i}_{x,y,z} (rad/s), accel{i}_{x,y,z} (m/s^2), temp{i} (degC) per sensor,\n"
     "then true_gyro_{x,y,z} and true_accel_{x,y,z}. A dead sensor's cells are empty.\n"
@@ -42,13 +47,24 @@ constexpr const char* kSynopsis =
     "  --profile  AXIS is x, y or z (default z); oscillate defaults to sine.\n"
     "  --noise    paper: white noise of the paper's Table 1 (sensors cycled beyond 4);\n"
     "             FILE.toml: see docs/noise-file.md.\n"
-    "  --fault    KIND: dead | stuck | bias:VALUE (SI, every channel) | noise:FACTOR\n"
-    "             (white noise x FACTOR), from T_S seconds on; sensors count from 0.";
+    "  --fault    KIND: dead | stuck | bias:VALUE[:CH] (a step, SI units, on every\n"
+    "             channel or on CH) | step:VALUE:CH (the same on one channel) |\n"
+    "             ramp:RATE[:CH] (RATE x (t - T_S), SI units per second) |\n"
+    "             noise:FACTOR[:CH] (white noise x FACTOR), from T_S seconds on; CH is\n"
+    "             gyro_x .. accel_z; sensors count from 0.\n"
+    "  --force    write even an output estimated above the size limit below.\n"
+    "The file appears only once it is complete: it is written under a temporary\n"
+    "name, which an error or Ctrl-C removes.";
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 // Below this many samples the run takes about a second: no progress report.
 constexpr std::uint64_t kProgressMinSamples = 1'000'000;
 constexpr std::size_t kFlushBytes = 1 << 20;
+// Above this estimated size the output needs --force: a slip such as
+// --seconds 1e12 would otherwise write until the disk is full.
+constexpr double kMaxOutputBytes = 10.0 * (1ull << 30);
+// Rows simulated to measure the size of one.
+constexpr std::uint64_t kEstimateRows = 100;
 
 std::vector<std::string_view> split(std::string_view s, char sep) {
   std::vector<std::string_view> parts;
@@ -76,8 +92,8 @@ bool parse_integer(std::string_view s, Int& v) {
 std::optional<MotionProfile> parse_profile(const std::string& text, std::string* err) {
   const std::vector<std::string_view> f = split(text, ':');
   MotionProfile p;
-  *err = "bad --profile '" + text +
-         "': expected static, constant:DEG_S[:x|y|z] or oscillate:AMP_DEG_S:PERIOD_S[:sine|square]";
+  *err = "bad --profile " + quote(text) +
+         ": expected static, constant:DEG_S[:x|y|z] or oscillate:AMP_DEG_S:PERIOD_S[:sine|square]";
   auto axis = [&](std::string_view a) {
     if (a.size() != 1 || a[0] < 'x' || a[0] > 'z') return false;
     p.axis = a[0] - 'x';
@@ -95,7 +111,7 @@ std::optional<MotionProfile> parse_profile(const std::string& text, std::string*
     if (!parse_number(f[1], p.amplitude) || !parse_number(f[2], p.period_s)) return std::nullopt;
     p.amplitude *= kDeg;
     if (!(p.period_s > 0)) {
-      *err = "bad --profile '" + text + "': the period must be > 0";
+      *err = "bad --profile " + quote(text) + ": the period must be > 0";
       return std::nullopt;
     }
     if (f.size() == 4) {
@@ -107,39 +123,58 @@ std::optional<MotionProfile> parse_profile(const std::string& text, std::string*
   return std::nullopt;
 }
 
+// The channel names of the CSV columns, in the order of SPEC §2.
+constexpr std::array<std::string_view, fusion::kChannels> kChannelNames{"gyro_x",  "gyro_y",  "gyro_z",
+                                                                       "accel_x", "accel_y", "accel_z"};
+
 std::optional<Fault> parse_fault(const std::string& text, int n_sensors, std::string* err) {
-  *err = "bad --fault '" + text +
-         "': expected IDX:KIND@T_S with KIND dead, stuck, bias:VALUE or noise:FACTOR";
+  *err = "bad --fault " + quote(text) +
+         ": expected IDX:KIND@T_S with KIND dead, stuck, bias:VALUE[:CH], step:VALUE:CH, "
+         "ramp:RATE[:CH] or noise:FACTOR[:CH]";
   const std::size_t at = text.rfind('@');
   if (at == std::string::npos) return std::nullopt;
   Fault fault;
   if (!parse_number(std::string_view(text).substr(at + 1), fault.t_s)) return std::nullopt;
   if (fault.t_s < 0) {
-    *err = "bad --fault '" + text + "': the time must be >= 0";
+    *err = "bad --fault " + quote(text) + ": the time must be >= 0";
     return std::nullopt;
   }
   const std::vector<std::string_view> f = split(std::string_view(text).substr(0, at), ':');
   if (f.size() < 2 || !parse_integer(f[0], fault.sensor)) return std::nullopt;
   if (fault.sensor < 0 || fault.sensor >= n_sensors) {
-    *err = "bad --fault '" + text + "': sensor index " + std::string(f[0]) + " is not in 0.." +
+    *err = "bad --fault " + quote(text) + ": sensor index " + std::string(f[0]) + " is not in 0.." +
            std::to_string(n_sensors - 1);
     return std::nullopt;
   }
-  const bool with_value = f.size() == 3;
-  if (f.size() > 3) return std::nullopt;
-  if (f[1] == "dead" && !with_value) {
-    fault.kind = Fault::Kind::Dead;
-  } else if (f[1] == "stuck" && !with_value) {
-    fault.kind = Fault::Kind::Stuck;
-  } else if ((f[1] == "bias" || f[1] == "noise") && with_value) {
-    fault.kind = f[1] == "bias" ? Fault::Kind::Bias : Fault::Kind::Noise;
-    if (!parse_number(f[2], fault.value)) return std::nullopt;
-    if (fault.kind == Fault::Kind::Noise && fault.value < 0) {
-      *err = "bad --fault '" + text + "': the noise factor must be >= 0";
+  const std::string_view kind = f[1];
+  if (kind == "dead" || kind == "stuck") {
+    if (f.size() != 2) return std::nullopt;
+    fault.kind = kind == "dead" ? Fault::Kind::Dead : Fault::Kind::Stuck;
+    return fault;
+  }
+  if (kind != "bias" && kind != "step" && kind != "ramp" && kind != "noise") return std::nullopt;
+  if (f.size() < 3 || f.size() > 4) return std::nullopt;
+  if (!parse_number(f[2], fault.value)) return std::nullopt;
+  if (f.size() == 4) {
+    const auto it = std::find(kChannelNames.begin(), kChannelNames.end(), f[3]);
+    if (it == kChannelNames.end()) {
+      *err = "bad --fault " + quote(text) + ": channel " + quote(f[3]) +
+             " is not one of gyro_x, gyro_y, gyro_z, accel_x, accel_y, accel_z";
+      return std::nullopt;
+    }
+    fault.channel = static_cast<int>(it - kChannelNames.begin());
+  } else if (kind == "step") {
+    *err = "bad --fault " + quote(text) + ": a step is on one channel: IDX:step:VALUE:CH@T_S, e.g. 0:step:0.01:gyro_x@5";
+    return std::nullopt;
+  }
+  if (kind == "noise") {
+    fault.kind = Fault::Kind::Noise;
+    if (fault.value < 0) {
+      *err = "bad --fault " + quote(text) + ": the noise factor must be >= 0";
       return std::nullopt;
     }
   } else {
-    return std::nullopt;
+    fault.kind = kind == "ramp" ? Fault::Kind::Ramp : Fault::Kind::Bias;
   }
   return fault;
 }
@@ -192,6 +227,7 @@ struct Options {
   std::string noise = "paper";
   std::optional<double> correlation;
   std::vector<std::string> faults;
+  bool force = false;
 };
 
 // Sensor models from --noise, cycled to n sensors. Returns an exit status on error.
@@ -237,7 +273,7 @@ std::optional<int> build_config(const Options& o, fusion::SimulatorConfig& cfg, 
   if (count > 9e15) return fail(kCmd, "--rate x --seconds is too many samples", kExitUsage);
   samples = static_cast<std::uint64_t>(count);
   if (!parse_integer(o.seed, cfg.seed))
-    return fail(kCmd, "bad --seed '" + o.seed + "': expected an unsigned 64-bit integer", kExitUsage);
+    return fail(kCmd, "bad --seed " + quote(o.seed) + ": expected an unsigned 64-bit integer", kExitUsage);
   cfg.rate_hz = o.rate;
   std::string err;
   std::optional<MotionProfile> profile = parse_profile(o.profile, &err);
@@ -277,11 +313,45 @@ void append_row(const fusion::ArraySample& s, const fusion::Truth& truth, std::v
   codec::csv_format_row(row, buf);
 }
 
-// Streams the CSV out in large writes; any failure (a full disk) is reported at the end.
+// The size of the whole output: the first rows simulated for real, scaled
+// to the run, plus the digits the time stamp gains by the last row.
+double estimate_bytes(const fusion::SimulatorConfig& cfg, std::uint64_t samples) {
+  const int n = static_cast<int>(cfg.sensors.size());
+  std::string buf;
+  codec::csv_format_header(column_names(n), buf);
+  const std::size_t header = buf.size();
+  std::vector<double> row(1 + 7 * n + kChannels);
+  fusion::ArraySimulator sim(cfg);
+  fusion::ArraySample sample;
+  fusion::Truth truth;
+  const std::uint64_t rows = std::min(samples, kEstimateRows);
+  for (std::uint64_t k = 0; k < rows; ++k) {
+    sim.next(sample, truth);
+    append_row(sample, truth, row, buf);
+  }
+  auto digits = [](double t) {
+    char s[32];
+    return static_cast<double>(std::to_chars(s, s + sizeof s, t).ptr - s);
+  };
+  const double per_row = static_cast<double>(buf.size() - header) / static_cast<double>(rows) +
+                         std::max(0.0, digits(static_cast<double>(samples - 1) / cfg.rate_hz) -
+                                           digits(static_cast<double>(rows - 1) / cfg.rate_hz));
+  return static_cast<double>(header) + per_row * static_cast<double>(samples);
+}
+
+std::string gib(double bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g GiB", bytes / (1ull << 30));
+  return buf;
+}
+
+// Streams the CSV out in large writes. A file is written through
+// AtomicOutput: complete, or not there at all.
 int write_csv(const Options& o, const fusion::SimulatorConfig& cfg, std::uint64_t samples) {
   const bool to_stdout = o.output == "-";
-  std::FILE* out = to_stdout ? stdout : std::fopen(o.output.c_str(), "wb");
-  if (!out) return fail(kCmd, "cannot write '" + o.output + "': " + std::strerror(errno), kExitCantCreate);
+  AtomicOutput file;
+  if (!to_stdout && !file.open(o.output)) return fail(kCmd, file.error(), kExitCantCreate);
+  auto put = [&](std::string_view bytes) { return to_stdout ? write_all(STDOUT_FILENO, bytes) : file.write(bytes); };
   const int n = static_cast<int>(cfg.sensors.size());
   std::string buf;
   buf.reserve(kFlushBytes + 4096);
@@ -296,19 +366,17 @@ int write_csv(const Options& o, const fusion::SimulatorConfig& cfg, std::uint64_
     sim.next(sample, truth);
     append_row(sample, truth, row, buf);
     if (buf.size() >= kFlushBytes) {
-      ok = std::fwrite(buf.data(), 1, buf.size(), out) == buf.size();
+      ok = put(buf);
       buf.clear();
       progress.update(k + 1);
     }
   }
-  ok = ok && std::fwrite(buf.data(), 1, buf.size(), out) == buf.size();
-  progress.update(samples);
-  ok = (to_stdout ? std::fflush(out) : std::fclose(out)) == 0 && ok;
-  if (!ok) {
-    const int e = errno;
-    if (!to_stdout) std::remove(o.output.c_str());
-    return fail(kCmd, "write error on '" + o.output + "': " + std::strerror(e), kExitCantCreate);
-  }
+  ok = ok && put(buf);
+  if (ok) progress.update(samples);
+  ok = ok && (to_stdout || file.commit());
+  if (!ok)
+    return fail(kCmd, to_stdout ? std::string("write error on stdout: ") + std::strerror(errno) : file.error(),
+                kExitCantCreate);
   return kExitOk;
 }
 
@@ -328,7 +396,9 @@ int cmd_simulate(int argc, char** argv) {
       ("noise", po::value<std::string>(&o.noise)->default_value("paper"), "paper | FILE.toml")
       ("correlation", po::value<double>(), "white-noise correlation between every pair of sensors")
       ("fault", po::value<std::vector<std::string>>(&o.faults)->composing()->multitoken(),
-       "IDX:KIND@T_S, KIND dead|stuck|bias:VALUE|noise:FACTOR (may repeat)");
+       "IDX:KIND@T_S, KIND dead|stuck|bias:V[:CH]|step:V:CH|ramp:RATE[:CH]|noise:FACTOR[:CH] (may repeat)")
+      ("force", po::bool_switch(&o.force),
+       ("write even an output estimated above " + gib(kMaxOutputBytes) + " (refused by default)").c_str());
   po::variables_map vm;
   if (std::optional<int> status = parse_options(argc, argv, kSynopsis, desc, vm)) return *status;
   o.sensors_given = !vm["sensors"].defaulted();
@@ -336,6 +406,12 @@ int cmd_simulate(int argc, char** argv) {
   fusion::SimulatorConfig cfg;
   std::uint64_t samples = 0;
   if (std::optional<int> status = build_config(o, cfg, samples)) return *status;
+  if (const double bytes = estimate_bytes(cfg, samples); bytes > kMaxOutputBytes && !o.force)
+    return fail(kCmd,
+                "the output would be about " + gib(bytes) + " (" + std::to_string(samples) +
+                    " samples); that is above the " + gib(kMaxOutputBytes) +
+                    " limit: check --seconds and --rate, or give --force to write it anyway",
+                kExitUsage);
   return write_csv(o, cfg, samples);
 }
 

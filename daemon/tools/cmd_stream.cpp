@@ -8,6 +8,7 @@
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "daemon_client.hpp"
+#include "quote.hpp"
 #include "stream_output.hpp"
 
 namespace imufuse::tools {
@@ -168,7 +169,7 @@ int cmd_stream(int argc, char** argv) {
   if (format == "json") o.format = Format::Json;
   else if (format == "csv") o.format = Format::Csv;
   else if (format == "binary") o.format = Format::Binary;
-  else return fail(kCmd, "--format: '" + format + "' is not json, csv or binary", kExitUsage);
+  else return fail(kCmd, "--format: " + codec::quote(format) + " is not json, csv or binary", kExitUsage);
   if (decimate < 1 || decimate > codec::kMaxDecimate)
     return fail(kCmd, "--decimate must be an integer from 1 to " + std::to_string(codec::kMaxDecimate), kExitUsage);
   if (count < 0) return fail(kCmd, "--count must be 0 or more", kExitUsage);

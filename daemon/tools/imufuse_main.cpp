@@ -4,6 +4,7 @@
 #include <string_view>
 
 #include "commands.hpp"
+#include "quote.hpp"
 
 namespace {
 
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
       }
     }
   }
-  std::fprintf(stderr, "imufuse: unknown command '%s' (try 'imufuse --help')\n", argv[1]);
+  std::fprintf(stderr, "imufuse: unknown command %s (try 'imufuse --help')\n",
+               imufuse::codec::quote(name).c_str());
   return imufuse::tools::kExitUsage;
 }

@@ -5,6 +5,8 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "quote.hpp"
+
 namespace imufuse::tools {
 namespace {
 
@@ -48,7 +50,9 @@ class Reader {
   [[noreturn]] void fail(const toml::source_region& where, std::string_view key,
                          std::string_view msg) const {
     std::ostringstream s;
-    s << name_ << ':' << where.begin.line << ':' << where.begin.column << ": " << key << ": " << msg;
+    // A quoted TOML key can hold any byte: escaped before it reaches a terminal.
+    s << name_ << ':' << where.begin.line << ':' << where.begin.column << ": " << codec::escaped(key) << ": "
+      << msg;
     throw FileError{s.str()};
   }
 
@@ -176,7 +180,7 @@ std::optional<NoiseFile> parse_noise_file(std::string_view text, const std::stri
   } catch (const toml::parse_error& e) {
     std::ostringstream s;
     s << name << ':' << e.source().begin.line << ':' << e.source().begin.column << ": "
-      << e.description();
+      << codec::escaped(e.description(), std::string_view::npos);
     *err = s.str();
   } catch (const FileError& e) {
     *err = e.message;

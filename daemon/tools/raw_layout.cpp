@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string_view>
 
+#include "quote.hpp"
+
 namespace imufuse::tools {
 
 using fusion::kAxes;
@@ -59,7 +61,7 @@ bool RawLayout::from_header(const std::vector<std::string>& header, RawLayout& o
     char axis = 0;
     if (split_sensor_column(name, type, index, axis)) {
       if (index < 0 || index >= kMaxSensors) {
-        *err = "column '" + name + "': sensor index must be 0.." + std::to_string(kMaxSensors - 1);
+        *err = "column " + codec::quote(name) + ": sensor index must be 0.." + std::to_string(kMaxSensors - 1);
         return false;
       }
       const int c = (type == "gyro" ? 0 : kAxes) + (axis - 'x');

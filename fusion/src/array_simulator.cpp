@@ -124,6 +124,9 @@ const char* fault_error(const Fault& f, int n) {
   if (!(f.t_s >= 0) || !std::isfinite(f.t_s)) return "fault time must be finite and >= 0";
   if (!std::isfinite(f.value)) return "fault value must be finite";
   if (f.kind == Fault::Kind::Noise && f.value < 0) return "noise fault factor must be >= 0";
+  if (f.channel < -1 || f.channel >= kChannels) return "fault channel must be 0..5 or -1 (every channel)";
+  if ((f.kind == Fault::Kind::Dead || f.kind == Fault::Kind::Stuck) && f.channel != -1)
+    return "dead and stuck faults take the whole sensor (channel -1)";
   return nullptr;
 }
 
@@ -261,12 +264,18 @@ void ArraySimulator::draw_noise() {
 
 void ArraySimulator::make_sensor(int i, const Motion& m, SensorSample& s) const {
   const SensorModel& model = config_.sensors[i];
-  double white_gain = 1, extra_bias = 0;
+  PerChannel white_gain, extra_bias{};
+  white_gain.fill(1.0);
   for (std::size_t q = 0; q < config_.faults.size(); ++q) {
     const Fault& f = config_.faults[q];
     if (f.sensor != i || k_ < fault_start_[q]) continue;
-    if (f.kind == Fault::Kind::Bias) extra_bias += f.value;
-    if (f.kind == Fault::Kind::Noise) white_gain *= f.value;
+    const double since = static_cast<double>(k_) / config_.rate_hz - f.t_s;
+    for (int c = 0; c < kChannels; ++c) {
+      if (f.channel >= 0 && f.channel != c) continue;
+      if (f.kind == Fault::Kind::Bias) extra_bias[c] += f.value;
+      if (f.kind == Fault::Kind::Ramp) extra_bias[c] += f.value * std::max(0.0, since);
+      if (f.kind == Fault::Kind::Noise) white_gain[c] *= f.value;
+    }
   }
   const Vec3 tangential = cross(m.omega_dot, model.position);
   const Vec3 centripetal = cross(m.omega, cross(m.omega, model.position));
@@ -276,7 +285,7 @@ void ArraySimulator::make_sensor(int i, const Motion& m, SensorSample& s) const 
     const AxisErrors& e = errors_of(model, c);
     const double truth = gyro ? m.omega[a] : m.force[a] + tangential[a] + centripetal[a];
     const double v = (1 + e.scale_error[a]) * truth + e.bias[a] + gm_[i][c] + rw_[i][c] +
-                     white_gain * white_[i][c] + extra_bias;
+                     white_gain[c] * white_[i][c] + extra_bias[c];
     s.channel(c) = digitise(v, gyro ? config_.gyro_full_scale : config_.accel_full_scale,
                             config_.quantize);
   }

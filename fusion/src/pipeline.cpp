@@ -14,6 +14,7 @@ const char* pipeline_error_string(PipelineError e) {
     case PipelineError::FilterTuning:
       return "filter bandwidth / process noise must be positive (bandwidth below Nyquist)";
     case PipelineError::LeverArm: return "angular-acceleration cutoff must be in (0, Nyquist)";
+    case PipelineError::Health: return "a sensor health threshold is out of range";
   }
   return "unknown error";
 }
@@ -21,11 +22,12 @@ const char* pipeline_error_string(PipelineError e) {
 PipelineError Pipeline::configure(const PipelineConfig& config) {
   if (config.n_sensors < 1 || config.n_sensors > kMaxSensors) return PipelineError::SensorCount;
   if (!(config.rate_hz > 0) || !std::isfinite(config.rate_hz)) return PipelineError::Rate;
+  if (SensorHealthModel::config_error(config.gate)) return PipelineError::Health;
   const int n = config.n_sensors;
   const double fs = config.rate_hz;
 
   std::array<ChannelFusion, kChannels> fusion{};
-  std::array<std::array<double, kChannels>, kMaxSensors> sigma{};
+  SensorVariances variance{};
   for (int c = 0; c < kChannels; ++c) {
     double r[kMaxSensors * kMaxSensors] = {};
     bool full = config.full_covariance[c];
@@ -37,7 +39,7 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
         if (!(nd > 0) || !std::isfinite(nd)) return PipelineError::NoiseDensity;
         r[i * n + i] = nd * nd * fs;
       }
-      sigma[i][c] = std::sqrt(r[i * n + i]);
+      variance[i][c] = r[i * n + i];
     }
     if (!fusion[c].set_covariance(n, r, full))
       return full ? PipelineError::Covariance : PipelineError::NoiseDensity;
@@ -59,7 +61,7 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
   fusion_ = fusion;
   filters_ = filters;
   lever_ = lever;
-  gate_.configure(config.gate, n, sigma);
+  health_.configure(config.gate, n, fs, variance, config.full_covariance);
   reset();
   return PipelineError::None;
 }
@@ -67,8 +69,20 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
 void Pipeline::reset() {
   for (auto& f : filters_) f.reset();
   lever_.reset();
-  gate_.reset();
+  health_.reset();
+  push_noise(kAllChannels);  // back to the configured noise
   seq_ = 0;
+}
+
+void Pipeline::push_noise(std::uint8_t channels) {
+  const int n = config_.n_sensors;
+  for (int c = 0; c < kChannels; ++c) {
+    if (!((channels >> c) & 1u) || config_.full_covariance[c]) continue;
+    double r[kMaxSensors * kMaxSensors] = {};
+    const double* v = health_.variances(c);
+    for (int i = 0; i < n; ++i) r[i * n + i] = v[i];
+    fusion_[c].set_covariance(n, r, false);
+  }
 }
 
 bool Pipeline::set_tuning(SensorType type, FilterTuning tuning) {
@@ -86,14 +100,13 @@ FilterTuning Pipeline::tuning(SensorType type) const {
 }
 
 void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
-  double z[kMaxSensors] = {};
-  for (int i = 0; i < config_.n_sensors; ++i) z[i] = calibrated_.sensor[i].channel(c);
   double z_t = 0, r_t = 0;
-  if (!fusion_[c].fuse(z, mask, z_t, r_t)) {
+  if (!fusion_[c].fuse(health_.corrected(c), mask, z_t, r_t)) {
     out.channel(c) = filters_[c].state();
     out.used_per_channel[c] = 0;
     return;
   }
+  health_.learn(c, fusion_[c].weights(), mask);
   filters_[c].set_measurement_variance(r_t);
   out.channel(c) = filters_[c].update(z_t);
   out.used_per_channel[c] = mask;
@@ -109,29 +122,42 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
   for (int i = 0; i < n; ++i) {
     const SensorSample& s = in.sensor[i];
     SensorSample& cal = calibrated_.sensor[i];
+    const SensorCalibration& k = config_.calibration[i];
     cal.temp = s.temp;
     cal.temp_valid = s.temp_valid;
     // A channel at the rail or frozen counts as missing from here on, so a
     // mount matrix that mixes it in invalidates what it mixes into.
-    const std::uint8_t usable = gate_.screen(i, s);
+    const SensorHealthModel::Screen screen = health_.screen(i, s);
     unsigned gyro_valid = 0, accel_valid = 0;
-    cal.gyro = config_.calibration[i].gyro.apply(s.gyro, usable & kGyroChannels, gyro_valid);
-    cal.accel = config_.calibration[i].accel.apply(s.accel, (usable & kAccelChannels) >> kAxes, accel_valid);
+    cal.gyro = k.gyro.apply(s.gyro, screen.usable & kGyroChannels, gyro_valid);
+    cal.accel = k.accel.apply(s.accel, (screen.usable & kAccelChannels) >> kAxes, accel_valid);
     cal.valid = static_cast<std::uint8_t>(gyro_valid | accel_valid << kAxes);
+    // The same causes in the array frame, for the health model.
+    std::uint8_t present = cal.valid, saturated = 0, stuck = 0;
+    if (screen.saturated | screen.stuck) {
+      auto array_frame = [&k](unsigned raw) {
+        return static_cast<std::uint8_t>(k.gyro.valid_outputs(raw & 7u) | k.accel.valid_outputs(raw >> kAxes & 7u) << kAxes);
+      };
+      const unsigned measured = s.valid & kAllChannels;
+      present = array_frame(measured);
+      const std::uint8_t off_rail = array_frame(measured & ~screen.saturated);
+      saturated = static_cast<std::uint8_t>(present & ~off_rail);
+      stuck = static_cast<std::uint8_t>(off_rail & ~cal.valid);
+    }
+    health_.observe(i, present, saturated, stuck);
     if (s.temp_valid) {
       temp_sum += s.temp;
       ++temp_count;
     }
   }
 
-  std::array<std::uint32_t, kChannels> masks;
-  gate_.admit(calibrated_, masks);
-
   out = FusedSample{};
   out.t_ns = in.t_ns;
   out.seq = seq_++;
   out.temp = temp_count ? temp_sum / temp_count : kNaN;
 
+  std::array<std::uint32_t, kChannels> masks{};
+  push_noise(health_.evaluate(SensorType::Gyro, calibrated_, masks));
   for (int c = 0; c < kAxes; ++c) fuse_channel(c, masks[c], out);
   if (config_.lever_arm) {
     // The accelerometers see the rotation at their own positions; bring each
@@ -141,6 +167,7 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
       calibrated_.sensor[i].accel =
           lever_.compensate(calibrated_.sensor[i].accel, config_.calibration[i].position);
   }
+  push_noise(health_.evaluate(SensorType::Accel, calibrated_, masks));
   for (int c = kAxes; c < kChannels; ++c) fuse_channel(c, masks[c], out);
   for (auto m : out.used_per_channel) out.used |= m;
 }

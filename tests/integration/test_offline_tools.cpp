@@ -1,15 +1,26 @@
 // simulate -> fuse -> allan through the real imufuse binary, and reproduce.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
+#include <vector>
 
+#include "daemon_process.hpp"
 #include "temp_dir.hpp"
 
+namespace fs = std::filesystem;
 using imufuse::test::TempDir;
+using namespace std::chrono_literals;
 
 namespace {
 
@@ -46,6 +57,64 @@ double bound(std::initializer_list<double> n, double unit) {
 }
 
 constexpr double kDeg = 3.14159265358979323846 / 180;
+
+// imufuse started with `args`, stdout and stderr to /dev/null, the stop
+// signals at their default action (a test runner may start us with SIGINT
+// ignored, which a child would inherit).
+pid_t spawn(std::vector<std::string> args) {
+  args.insert(args.begin(), IMUFUSE_BIN);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) ::signal(sig, SIG_DFL);
+    const int null = ::open("/dev/null", O_RDWR);
+    ::dup2(null, 0), ::dup2(null, 1), ::dup2(null, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// The exit status, or -signal; kills the child after `timeout`.
+int finish(pid_t pid, std::chrono::milliseconds timeout = 30s) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) != pid) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -SIGKILL;
+    }
+    std::this_thread::sleep_for(2ms);
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
+// Names in `dir`, and the size of everything in it.
+std::vector<std::string> names_in(const fs::path& dir, std::uintmax_t* bytes = nullptr) {
+  std::vector<std::string> names;
+  if (bytes) *bytes = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    names.push_back(e.path().filename().string());
+    std::error_code ec;
+    const auto n = e.file_size(ec);
+    if (bytes && !ec) *bytes += n;
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// Waits until something has been written into `dir`.
+bool wait_for_output(const fs::path& dir, std::chrono::milliseconds timeout = 10s) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (std::uintmax_t bytes = 0; std::chrono::steady_clock::now() < deadline; std::this_thread::sleep_for(2ms)) {
+    names_in(dir, &bytes);
+    if (bytes > 0) return true;
+  }
+  return false;
+}
 
 }  // namespace
 
@@ -101,4 +170,83 @@ TEST(OfflineTools, EveryCommandHasHelpAndRejectsUnknownOptions) {
   }
   EXPECT_EQ(run(std::string(IMUFUSE_BIN) + " --help >/dev/null"), 0);
   EXPECT_EQ(run(std::string(IMUFUSE_BIN) + " nonsense >/dev/null 2>&1"), 64);
+}
+
+// ---- output files: complete, or not there at all (issue 12) ------------------
+
+// SIGINT used to leave a CSV cut mid-line. The output is written under a
+// temporary name that the signal handler removes, and imufuse still dies of
+// the signal, as the shell expects.
+TEST(OutputFiles, InterruptedSimulateLeavesNothingBehind) {
+  for (int sig : {SIGINT, SIGTERM}) {
+    TempDir d;
+    const fs::path out = d.dir() / "out";
+    fs::create_directory(out);
+    // An hour at 200 Hz: ~0.4 GB, far more than is written before the signal.
+    const pid_t pid = spawn({"simulate", "-o", (out / "raw.csv").string(), "--seconds", "3600"});
+    ASSERT_TRUE(wait_for_output(out)) << "simulate wrote nothing";
+    ::kill(pid, sig);
+    EXPECT_EQ(finish(pid), -sig);
+    EXPECT_EQ(names_in(out), std::vector<std::string>{}) << "signal " << sig;
+  }
+}
+
+// The issue's case: the plot cannot be written, and a.csv used to stay.
+TEST(OutputFiles, FailedAllanLeavesNoFileBehind) {
+  TempDir d;
+  const fs::path out = d.dir() / "out";
+  fs::create_directory(out);
+  const std::string raw = d.path("raw.csv");
+  ASSERT_EQ(run(std::string(IMUFUSE_BIN) + " simulate -o " + raw + " --seconds 70"), 0);  // 14000 rows
+  EXPECT_EQ(run(std::string(IMUFUSE_BIN) + " allan -i " + raw + " -o " + (out / "a.csv").string() +
+                " --plot /nonexistent/p.png 2>/dev/null"),
+            73);
+  EXPECT_EQ(names_in(out), std::vector<std::string>{});
+  // fuse: a bad row after the first 12000 (past the rows it reads ahead).
+  std::ofstream(raw, std::ios::app) << "oops\n";
+  EXPECT_EQ(run(std::string(IMUFUSE_BIN) + " fuse -i " + raw + " -o " + (out / "f.csv").string() +
+                " --rate 200 2>/dev/null"),
+            65);
+  EXPECT_EQ(names_in(out), std::vector<std::string>{});
+}
+
+// One line of a million numbers: refused at once (it used to run for minutes).
+TEST(OutputFiles, AllanRefusesAMillionColumnLineAtOnce) {
+  TempDir d;
+  {
+    std::ofstream f(d.path("wide.txt"));
+    for (int r = 0; r < 3; ++r) {
+      for (int i = 0; i < 1'000'000; ++i) f << (i ? " " : "") << r;
+      f << "\n";
+    }
+  }
+  std::string err;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = run(std::string(IMUFUSE_BIN) + " allan -i " + d.path("wide.txt") + " -o " + d.path("a.csv") +
+                         " 2>&1",
+                     &err);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(rc, 65);
+  EXPECT_EQ(err, "imufuse allan: " + d.path("wide.txt") + ":1: more than 4096 columns (the most a row may have)\n");
+  EXPECT_FALSE(fs::exists(d.path("a.csv")));
+  std::printf("allan refused 1 M columns in %.3f s\n", s);  // a figure for the log, not a limit
+}
+
+// record ends on SIGINT/SIGTERM and keeps a complete file (test_client_commands);
+// any other signal that kills it, or a failure to write, leaves nothing.
+TEST(OutputFiles, RecordKilledBySighupLeavesNothingBehind) {
+  TempDir d;
+  imufuse::test::DaemonProcess daemon(IMUFUSED_BIN, {"--simulate"}, d.dir().string());
+  const fs::path out = d.dir() / "out";
+  fs::create_directory(out);
+  const pid_t pid = spawn({"record", "--seconds", "30", "-o", (out / "rec.csv").string(), "--socket",
+                           daemon.socket_path()});
+  ASSERT_TRUE(wait_for_output(out)) << "record wrote nothing";
+  ::kill(pid, SIGHUP);
+  EXPECT_EQ(finish(pid), -SIGHUP);
+  EXPECT_EQ(names_in(out), std::vector<std::string>{});
+  EXPECT_EQ(finish(spawn({"record", "--seconds", "1", "-o", (out / "no/dir/rec.csv").string(), "--socket",
+                          daemon.socket_path()})),
+            73);
+  EXPECT_EQ(names_in(out), std::vector<std::string>{});
 }

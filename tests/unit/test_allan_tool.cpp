@@ -2,6 +2,7 @@
 // format, column and rate selection, the optional outputs, and the errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -48,6 +49,15 @@ class AllanTool : public ::testing::Test {
     EXPECT_EQ(err_.rfind("imufuse allan: ", 0), 0u) << err_;
     EXPECT_NE(err_.find(mentions), std::string::npos) << err_;
     EXPECT_FALSE(fs::exists(path("out.csv")));
+    EXPECT_EQ(err_.find('\x1b'), std::string::npos) << "raw input bytes in the message";
+  }
+
+  // Every file in the scratch directory, outputs and temporaries alike.
+  std::vector<std::string> files() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(tmp_.dir())) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
   }
 
   imufuse::test::TempDir tmp_;
@@ -372,4 +382,63 @@ TEST_F(AllanTool, Help) {
   EXPECT_EQ(run({"--help"}), 0);
   EXPECT_NE(out_.find("--covariance"), std::string::npos);
   EXPECT_NE(out_.find("--kalibr"), std::string::npos);
+}
+
+// ---- hostile input and output that cannot be written --------------------------
+
+// One line of a million numbers used to take minutes (the cost grew with the
+// square of the width); now it is refused as soon as the line is read.
+TEST_F(AllanTool, OneLineOfAMillionNumbersIsRefusedAtTheColumnLimit) {
+  std::string line;
+  line.reserve(2'000'000);
+  for (int i = 0; i < 1'000'000; ++i) line += i ? " 1" : "1";
+  write("wide.txt", line + "\n" + line + "\n" + line + "\n");
+  const int rc = run({"-i", path("wide.txt"), "-o", path("out.csv")});
+  expect_one_line_error(rc, "more than 4096 columns");
+  EXPECT_EQ(rc, imufuse::tools::kExitData);
+  // A header as wide, the same.
+  std::string header;
+  for (int i = 0; i < 1'000'000; ++i) header += (i ? ",c" : "c") + std::to_string(i);
+  write("wide.csv", header + "\n");
+  expect_one_line_error(run({"-i", path("wide.csv"), "-o", path("out.csv"), "--columns", "c7"}),
+                        "more than 4096 columns");
+}
+
+TEST_F(AllanTool, AColumnGivenTwiceIsRefusedNamingIt) {
+  write("in.csv", csv({{"t", times(20, 1)}, {"a", white(20, 1, 60)}, {"b", white(20, 1, 61)}}));
+  expect_one_line_error(run({"-i", path("in.csv"), "-o", path("out.csv"), "--columns", "a,b,a"}),
+                        "--columns: column 'a' is given twice");
+  EXPECT_EQ(run({"-i", path("in.csv"), "-o", path("out.csv"), "--columns", "a,a"}), imufuse::tools::kExitUsage);
+}
+
+// The case: the plot cannot be written, so no file at all is.
+TEST_F(AllanTool, AnOutputThatCannotBeWrittenLeavesNoneOfTheOthers) {
+  write("in.csv", csv({{"t", times(2000, 100)}, {"a", white(2000, 1, 62)}, {"b", white(2000, 1, 63)}}));
+  expect_one_line_error(run({"-i", path("in.csv"), "-o", path("out.csv"), "--plot", "/nonexistent/p.png"}),
+                        "/nonexistent/p.png");
+  EXPECT_EQ(files(), std::vector<std::string>{"in.csv"});
+  // A write that fails at the end (a full disk): the others go too.
+  expect_one_line_error(run({"-i", path("in.csv"), "-o", path("out.csv"), "--plot", path("p.svg"),
+                             "--covariance", "/dev/full"}),
+                        "/dev/full");
+  EXPECT_EQ(files(), std::vector<std::string>{"in.csv"});
+  // And all of them when all can be written.
+  ASSERT_EQ(run({"-i", path("in.csv"), "-o", path("out.csv"), "--plot", path("p.svg"), "--covariance",
+                 path("R.csv")}),
+            0)
+      << err_;
+  EXPECT_EQ(files(), (std::vector<std::string>{"R.csv", "in.csv", "out.csv", "p.svg"}));
+  // /dev/null stays what it is: a target that is not a regular file is written in place.
+  ASSERT_EQ(run({"-i", path("in.csv"), "-o", "/dev/null", "--plot", path("q.svg")}), 0) << err_;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  EXPECT_TRUE(fs::exists(path("q.svg")));
+}
+
+TEST_F(AllanTool, ControlBytesFromTheInputAreEscapedInMessages) {
+  write("esc.csv", "t,\x1b[2Jbad\n0,1\n1,\x1b]0;title\x07\n");
+  expect_one_line_error(run({"-i", path("esc.csv"), "-o", path("out.csv")}), "'\\x1b]0;title\\x07'");
+  expect_one_line_error(run({"-i", path("esc.csv"), "-o", path("out.csv"), "--columns", "\x1b[5m"}),
+                        "no column '\\x1b[5m' (columns: t,\\x1b[2Jbad)");
+  expect_one_line_error(run({"-i", path("esc.csv"), "-o", path("out.csv"), "--taus", "\x1b[1m"}),
+                        "not '\\x1b[1m'");
 }

@@ -169,3 +169,109 @@ TEST(FuseTool, ConfigErrorsExit78) {
   EXPECT_EQ(run_command(cmd_fuse, {"fuse", "-i", raw, "-o", out, "--rate", "200", "--config", conf}),
             imufuse::tools::kExitConfig);
 }
+
+// ---- bad input: what the error says, and that no output is left ----------------
+
+namespace {
+
+struct Outcome {
+  int status;
+  std::string err;
+};
+
+// Runs `imufuse fuse ARGS...` with stderr captured.
+Outcome fuse(std::initializer_list<std::string> args) {
+  ::testing::internal::CaptureStderr();
+  const int rc = run_command(cmd_fuse, args);
+  return {rc, ::testing::internal::GetCapturedStderr()};
+}
+
+// The scratch directory holds only the input: no output, no temporary file.
+void expect_only_input(const TempDir& d) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(d.dir())) names.push_back(e.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"raw.csv"});
+}
+
+}  // namespace
+
+TEST(FuseTool, AHeaderWithNoRowsSaysThereAreNoSamples) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  imufuse::test::write_file(raw, "t,gyro0_x,gyro1_x\n");
+  const Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ": no samples (a header and no data rows)\n");
+  expect_only_input(d);
+}
+
+TEST(FuseTool, AnEmptyTCellIsAnErrorNamingLineAndColumn) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  imufuse::test::write_file(raw, "gyro0_x,t\n1,0\n2,0.005\n3,\n4,0.015\n");
+  const Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--gyro-noise-density", "1e-4"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ":4:2 (t): empty t cell (every row needs its time)\n");
+  expect_only_input(d);
+}
+
+TEST(FuseTool, ATimeThatDoesNotIncreaseIsAnErrorNamingTheLine) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  imufuse::test::write_file(raw, "t,gyro0_x\n0,1\n0.005,2\n0.01,3\n0.005,4\n");
+  Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--gyro-noise-density", "1e-4"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ":5: t does not increase (0.005 after 0.01)\n");
+  expect_only_input(d);
+  // The same t twice, past the rows read ahead for the noise estimate: the
+  // output written so far goes as well.
+  std::string text = make_raw(12100, false);
+  text += "60.495,0,0,0,0,0,0,0,0,0,0,0,0,0\n";  // row 12101 repeats the t of row 12100
+  imufuse::test::write_file(raw, text);
+  r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--gyro-noise-density", "1e-4"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_NE(r.err.find(raw + ":12102: t does not increase"), std::string::npos) << r.err;
+  expect_only_input(d);
+}
+
+TEST(FuseTool, ARateThatDisagreesWithTIsAnErrorGivingBoth) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  std::string text = "t,gyro0_x\n";
+  for (int k = 0; k < 300; ++k) text += std::to_string(k / 100.0) + "," + std::to_string(k % 7) + "\n";
+  imufuse::test::write_file(raw, text);
+  const Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--gyro-noise-density", "1e-4"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitUsage);
+  EXPECT_NE(r.err.find("--rate 200 Hz disagrees with t: its median spacing is 0.01 s, 100 Hz"), std::string::npos)
+      << r.err;
+  expect_only_input(d);
+  // Within 1 %: accepted.
+  EXPECT_EQ(fuse({"fuse", "-i", raw, "-o", out, "--rate", "100.9", "--gyro-noise-density", "1e-4"}).status, 0);
+}
+
+TEST(FuseTool, AMillionColumnHeaderIsRefusedAtTheLimit) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  std::string header = "t";
+  for (int i = 0; i < 1'000'000; ++i) header += ",gyro0_x" + std::to_string(i);
+  imufuse::test::write_file(raw, header + "\n0,1\n");
+  const Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ":1: more than 4096 columns (the most a row may have)\n");
+  expect_only_input(d);
+}
+
+TEST(FuseTool, ControlBytesFromTheInputAreEscaped) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv"), out = d.path("fused.csv");
+  imufuse::test::write_file(raw, "t,gyro0_x\n0,1\n0.005,\x1b[2J\x1b[H\n");
+  Outcome r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--gyro-noise-density", "1e-4"});
+  EXPECT_EQ(r.status, imufuse::tools::kExitData);
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ":3:2 (gyro0_x): not a number: '\\x1b[2J\\x1b[H'\n");
+  imufuse::test::write_file(raw, "t,gyro0_x,\x1b[0m,\x1b[0m\n0,1,2,3\n");
+  r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200"});
+  EXPECT_EQ(r.err, "imufuse fuse: " + raw + ":1:4: duplicate column '\\x1b[0m' (also column 3)\n");
+  r = fuse({"fuse", "-i", raw, "-o", out, "--rate", "200", "--method", "\x1b[5m"});
+  EXPECT_EQ(r.err, "imufuse fuse: --method: '\\x1b[5m' is not kf, average or average-lowpass\n");
+  expect_only_input(d);
+}

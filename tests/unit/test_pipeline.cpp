@@ -71,8 +71,9 @@ double step_q(double bw, double r_t) {
   return w * w * r_t / (kFs * kFs);
 }
 
-void expect_matches_reference(const PipelineConfig& c, const std::array<Eigen::MatrixXd, kChannels>& r,
+void expect_matches_reference(PipelineConfig c, const std::array<Eigen::MatrixXd, kChannels>& r,
                               const std::array<Eigen::MatrixXd, kChannels>* chol) {
+  c.gate.adaptive_noise = false;  // the identity holds for one R; adaptation would change it
   Pipeline p;
   ASSERT_EQ(p.configure(c), PipelineError::None);
   std::array<double, kChannels> q{};
@@ -224,8 +225,11 @@ TEST(Pipeline, StuckAndSaturatedSensorsAreGatedOut) {
     EXPECT_EQ(out.used_per_channel[2] & 0b1000u, 0u);
     EXPECT_NE(out.used_per_channel[0] & 0b1000u, 0u);
   }
-  EXPECT_EQ(p.gate().counters(1).stuck, 3u * 41u);
-  EXPECT_EQ(p.gate().counters(3).saturated, 50u);
+  EXPECT_EQ(p.health(1).counters.stuck, 3u * 41u);
+  EXPECT_EQ(p.health(1).state, HealthState::Excluded);
+  EXPECT_EQ(p.health(1).reason, HealthReason::Stuck);
+  EXPECT_EQ(p.health(3).counters.saturated, 50u);
+  EXPECT_EQ(p.health(3).channel[2].reason, HealthReason::Saturated);
 }
 
 TEST(Pipeline, OutlierGateDropsABiasedSensor) {
@@ -236,13 +240,15 @@ TEST(Pipeline, OutlierGateDropsABiasedSensor) {
   Generator gen;
   const auto sigma = per_sample_sigma(c);
   FusedSample out;
-  for (int k = 0; k < 200; ++k) {
+  // A constant offset from the start is a calibration matter (the health
+  // model learns it); a jump once the checks are armed is a fault.
+  for (int k = 0; k < 700; ++k) {
     ArraySample s = gen.next(c, &sigma);
-    s.sensor[0].gyro[0] += 0.5;  // ~190 sigma off
+    if (k >= 500) s.sensor[0].gyro[0] += 0.5;  // ~190 sigma off
     p.process(s, out);
-    EXPECT_EQ(out.used_per_channel[0], 0b1110u);
+    EXPECT_EQ(out.used_per_channel[0], k >= 500 ? 0b1110u : 0b1111u) << k;
   }
-  EXPECT_EQ(p.gate().counters(0).outlier, 200u);
+  EXPECT_EQ(p.health(0).counters.outlier, 200u);
 }
 
 TEST(Pipeline, LeverArmBringsAccelerometersToTheCentre) {

@@ -131,6 +131,31 @@ TEST_F(SimulateTool, FaultOptionRepeatsAndTakesSeveralValues) {
   EXPECT_NEAR(t.rows[10][22], 2000 * std::numbers::pi / 180 * 32767 / 32768, 1e-9);
 }
 
+TEST_F(SimulateTool, StepAndRampFaultsMoveOneChannel) {
+  // Noise off (a noise file of zeros is not allowed, so compare two runs with
+  // the same seed): the faulted run minus the clean one is the fault itself.
+  ASSERT_EQ(run({"-o", path("clean.csv"), "--rate", "100", "--seconds", "2"}), 0);
+  ASSERT_EQ(run({"-o", path("faulted.csv"), "--rate", "100", "--seconds", "2", "--fault", "1:step:0.05:gyro_y@0.5",
+                 "--fault", "2:ramp:0.2:accel_z@1", "--fault", "3:bias:0.03@1.5"}),
+            0);
+  const Table a = read(path("clean.csv")), b = read(path("faulted.csv"));
+  ASSERT_EQ(a.rows.size(), 200u);
+  ASSERT_EQ(b.rows.size(), 200u);
+  const double lsb_gyro = 2000 * std::numbers::pi / 180 / 32768, lsb_accel = 4 * 9.80665 / 32768;
+  for (std::size_t k = 0; k < a.rows.size(); ++k) {
+    const double t = static_cast<double>(k) / 100;
+    for (std::size_t col = 1; col < 1 + 4 * 7; ++col) {
+      const int sensor = static_cast<int>((col - 1) / 7), ch = static_cast<int>((col - 1) % 7);
+      double expected = 0;
+      if (sensor == 1 && ch == 1 && t >= 0.5) expected = 0.05;              // gyro1_y only
+      if (sensor == 2 && ch == 5 && t >= 1) expected = 0.2 * (t - 1);       // accel2_z only
+      if (sensor == 3 && ch < 6 && t >= 1.5) expected = 0.03;               // every channel of 3
+      const double lsb = ch < 3 ? lsb_gyro : lsb_accel;
+      ASSERT_NEAR(b.rows[k][col] - a.rows[k][col], expected, 1.01 * lsb) << "row " << k << " col " << b.header[col];
+    }
+  }
+}
+
 TEST_F(SimulateTool, ProfileSetsTheTruth) {
   ASSERT_EQ(run({"-o", path("a.csv"), "--seconds", "0.1", "--profile", "constant:90:x"}), 0);
   Table t = read(path("a.csv"));
@@ -202,6 +227,10 @@ TEST_F(SimulateTool, BadOptionsAreRejected) {
       {"--fault", "0:bias@1"},
       {"--fault", "0:noise:-2@1"},
       {"--fault", "0:dead@-1"},
+      {"--fault", "0:step:0.1@1"},            // a step names its channel
+      {"--fault", "0:step:0.1:gyro_w@1"},
+      {"--fault", "0:ramp:0.1:gyro_x:y@1"},
+      {"--fault", "0:dead:gyro_x@1"},
       {"--rate", "0"},
       {"--rate", "-200"},
       {"--rate", "abc"},
@@ -225,4 +254,57 @@ TEST_F(SimulateTool, BadOptionsAreRejected) {
 
 TEST_F(SimulateTool, UnwritableOutputIsAnError) {
   EXPECT_EQ(run({"-o", path("no/such/dir/a.csv"), "--seconds", "0.1"}), imufuse::tools::kExitCantCreate);
+}
+
+namespace {
+
+std::string stderr_of(const std::vector<std::string>& args, int* status) {
+  ::testing::internal::CaptureStderr();
+  std::vector<std::string> full = {"simulate"};
+  full.insert(full.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : full) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  *status = cmd_simulate(static_cast<int>(full.size()), argv.data());
+  return ::testing::internal::GetCapturedStderr();
+}
+
+}  // namespace
+
+// --seconds 1e12 used to write until the disk was full.
+TEST_F(SimulateTool, AnOutputAboveTenGiBIsRefusedWithItsEstimate) {
+  int status = 0;
+  std::string err = stderr_of({"-o", path("a.csv"), "--seconds", "1e12"}, &status);
+  EXPECT_EQ(status, imufuse::tools::kExitUsage);
+  EXPECT_EQ(err,
+            "imufuse simulate: the output would be about 1.05e+08 GiB (200000000000000 samples); that is above "
+            "the 10 GiB limit: check --seconds and --rate, or give --force to write it anyway\n");
+  EXPECT_TRUE(fs::is_empty(dir_));
+  // Just above the limit: 20 M rows of ~560 bytes.
+  err = stderr_of({"-o", "-", "--seconds", "1e5"}, &status);
+  EXPECT_EQ(status, imufuse::tools::kExitUsage);
+  EXPECT_NE(err.find("about 10.4 GiB"), std::string::npos) << err;
+}
+
+TEST_F(SimulateTool, TheEstimateIsCloseToTheSizeWritten) {
+  // Only a refusal prints the estimate: compare one with a minute written
+  // for real (and --force, which changes nothing below the limit).
+  ASSERT_EQ(run({"-o", path("a.csv"), "--seconds", "60", "--force"}), 0);
+  int status = 0;
+  const std::string err = stderr_of({"-o", path("b.csv"), "--seconds", "1.2e5"}, &status);
+  ASSERT_EQ(status, imufuse::tools::kExitUsage);
+  const double gib = std::stod(err.substr(err.find("about ") + 6));
+  // 2000 times the rows of a.csv, each with up to 3 more digits of t.
+  const double expect = 2000.0 * static_cast<double>(fs::file_size(path("a.csv"))) / (1ull << 30);
+  EXPECT_NEAR(gib, expect, 0.02 * expect) << err;
+}
+
+TEST_F(SimulateTool, OptionsQuotedInMessagesAreEscaped) {
+  int status = 0;
+  const std::string err = stderr_of({"-o", path("a.csv"), "--profile", "\x1b[31mspin"}, &status);
+  EXPECT_EQ(status, imufuse::tools::kExitUsage);
+  EXPECT_EQ(err.rfind("imufuse simulate: bad --profile '\\x1b[31mspin': expected", 0), 0u) << err;
+  EXPECT_EQ(stderr_of({"-o", path("a.csv"), "--fault", "0:\x1b[0m@1"}, &status).find('\x1b'), std::string::npos);
+  EXPECT_EQ(stderr_of({"-o", path("a.csv"), "--\x1b[0m"}, &status).find('\x1b'), std::string::npos);
+  EXPECT_TRUE(fs::is_empty(dir_));
 }

@@ -472,6 +472,53 @@ TEST(Simulator, NoiseFaultMultipliesWhiteNoise) {
                 });
 }
 
+TEST(Simulator, StepFaultOnOneChannelLeavesTheOthersAlone) {
+  SimulatorConfig base = paper_config();
+  base.quantize = false;
+  Fault step{2, Fault::Kind::Step, 0.01, 1.0};
+  step.channel = channel_index(SensorType::Gyro, 1);
+  simulate_pair(base, step, 400, [&](int k, const ArraySample& sa, const ArraySample& sb) {
+    for (int c = 0; c < kChannels; ++c) {
+      const double expected = k >= 200 && c == step.channel ? 0.01 : 0.0;
+      ASSERT_NEAR(sb.sensor[2].channel(c) - sa.sensor[2].channel(c), expected, 1e-12) << k << " " << c;
+    }
+    ASSERT_TRUE(same_sensor(sa.sensor[0], sb.sensor[0]));
+  });
+}
+
+TEST(Simulator, RampFaultGrowsAtValuePerSecond) {
+  SimulatorConfig base = paper_config();
+  base.quantize = false;
+  Fault ramp{1, Fault::Kind::Ramp, 0.2, 0.5};  // 0.2 m/s^2 per s on accel z only
+  ramp.channel = channel_index(SensorType::Accel, 2);
+  simulate_pair(base, ramp, 400, [&](int k, const ArraySample& sa, const ArraySample& sb) {
+    const double t = k / 200.0;
+    for (int c = 0; c < kChannels; ++c) {
+      const double expected = c == ramp.channel && t >= 0.5 ? 0.2 * (t - 0.5) : 0.0;
+      ASSERT_NEAR(sb.sensor[1].channel(c) - sa.sensor[1].channel(c), expected, 1e-12) << k << " " << c;
+    }
+  });
+  // Every channel at once when channel is -1, like bias.
+  ramp.channel = -1;
+  simulate_pair(base, ramp, 300, [&](int k, const ArraySample& sa, const ArraySample& sb) {
+    const double t = k / 200.0;
+    for (int c = 0; c < kChannels; ++c)
+      ASSERT_NEAR(sb.sensor[1].channel(c) - sa.sensor[1].channel(c), t >= 0.5 ? 0.2 * (t - 0.5) : 0.0, 1e-12);
+  });
+}
+
+TEST(Simulator, FaultChannelIsChecked) {
+  SimulatorConfig cfg = paper_config();
+  cfg.faults.push_back({0, Fault::Kind::Step, 1, 1, 6});
+  EXPECT_NE(ArraySimulator::config_error(cfg), nullptr);
+  cfg.faults.back().channel = 5;
+  EXPECT_EQ(ArraySimulator::config_error(cfg), nullptr);
+  cfg.faults.back() = {0, Fault::Kind::Dead, 0, 1, 2};  // dead takes the whole sensor
+  EXPECT_NE(ArraySimulator::config_error(cfg), nullptr);
+  cfg.faults.back().channel = -1;
+  EXPECT_EQ(ArraySimulator::config_error(cfg), nullptr);
+}
+
 TEST(Simulator, DriftTermsLeaveOtherSensorsWhiteNoiseUnchanged) {
   SimulatorConfig base = paper_config();
   base.quantize = false;  // a 1e-4 rad/s bias hides inside one count

@@ -38,12 +38,23 @@ struct MotionProfile {
   bool square = false;          // Oscillate: square wave instead of sine
 };
 
+// A fault on one sensor from t_s on. `channel` (0..5 in channel_index order:
+// gyro x y z, accel x y z; -1 = every channel) limits Bias, Ramp and Noise to
+// one channel; Dead and Stuck take the whole sensor and need -1.
 struct Fault {
-  enum class Kind { Dead, Stuck, Bias, Noise };
+  enum class Kind {
+    Dead,          // no measurement (valid bits clear, NaN values)
+    Stuck,         // repeats its first sample at or after t_s
+    Bias,          // `value` (SI units) added from t_s on: a step
+    Noise,         // white noise multiplied by `value` (>= 0)
+    Ramp,          // value * (t - t_s) added: `value` in SI units per second
+    Step = Bias,   // the same fault by its other name: a step on `channel`
+  };
   int sensor = 0;
   Kind kind = Kind::Dead;
-  double value = 0;             // Bias: SI units added to every channel; Noise: white-noise factor
+  double value = 0;
   double t_s = 0;               // active from this time on
+  int channel = -1;             // 0..5, or -1 = every channel
 };
 
 struct SimulatorConfig {

@@ -41,13 +41,20 @@ struct TriadCalibration {
     }
     Vec3 u{};
     for (int k = 0; k < 3; ++k) u[k] = (valid >> k & 1u) ? x[k] * scale[k] - bias[k] : 0.0;
-    valid_out = 0;
+    valid_out = valid_outputs(valid);
+    return mat3_apply(matrix, u);
+  }
+
+  // The output axes (array frame) that only mix in the input axes of `valid`.
+  unsigned valid_outputs(unsigned valid) const {
+    if (valid == 7u) return 7u;
+    unsigned out = 0;
     for (int a = 0; a < 3; ++a) {
       bool ok = true;
       for (int k = 0; k < 3; ++k) ok &= matrix[a * 3 + k] == 0.0 || (valid >> k & 1u);
-      valid_out |= ok ? 1u << a : 0u;
+      out |= ok ? 1u << a : 0u;
     }
-    return mat3_apply(matrix, u);
+    return out;
   }
 };
 

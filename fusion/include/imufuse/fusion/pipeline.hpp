@@ -1,16 +1,18 @@
-// One sample's way through the numeric core: calibrate -> gate -> fuse ->
+// One sample's way through the numeric core: calibrate -> health -> fuse ->
 // filter. The daemon's real-time cycle, `imufuse fuse` on a recording and the
 // firmware all call this same object. process() never allocates, locks or
-// fails; configuration errors are caught by configure().
+// fails; configuration errors are caught by configure(). The health of every
+// sensor (sensor_health.hpp) is decided inside process() and can be read
+// after each call.
 #pragma once
 
 #include <array>
 #include <cstdint>
 
 #include "imufuse/fusion/calibration.hpp"
-#include "imufuse/fusion/health_gate.hpp"
 #include "imufuse/fusion/lever_arm.hpp"
 #include "imufuse/fusion/measurement_fusion.hpp"
+#include "imufuse/fusion/sensor_health.hpp"
 #include "imufuse/fusion/steady_state_filter.hpp"
 #include "imufuse/fusion/types.hpp"
 
@@ -40,7 +42,9 @@ struct PipelineConfig {
   std::array<SensorCalibration, kMaxSensors> calibration{};
   bool lever_arm = false;                 // compensate accels with `position`
   double angular_accel_cutoff_hz = 20;    // low-pass on d(omega)/dt for the lever arm
-  HealthGateConfig gate{};
+  // The sensor health model: detection thresholds, offsets, adaptive noise.
+  // (Named `gate` for the config code that fills it.)
+  SensorHealthConfig gate{};
 };
 
 enum class PipelineError : std::uint8_t {
@@ -51,8 +55,11 @@ enum class PipelineError : std::uint8_t {
   Covariance,       // a full R not symmetric positive definite
   FilterTuning,     // bandwidth/Q not positive, or bandwidth >= Nyquist
   LeverArm,         // cutoff invalid
+  Health,           // a health threshold out of range (health_config_error() says which)
 };
 const char* pipeline_error_string(PipelineError e);
+// For PipelineError::Health: which threshold (nullptr when the config is fine).
+inline const char* health_config_error(const PipelineConfig& c) { return SensorHealthModel::config_error(c.gate); }
 
 class Pipeline {
  public:
@@ -75,17 +82,23 @@ class Pipeline {
   // The calibrated (and lever-arm compensated) per-sensor samples of the last
   // process() call: what `raw: true` clients see.
   const ArraySample& calibrated() const { return calibrated_; }
-  const HealthGate& gate() const { return gate_; }
+  // Sensor i's health after the last process(): state, reason, counters,
+  // and per channel the residual, the learned offset and the noise estimate.
+  const SensorHealth& health(int sensor) const { return health_.health(sensor); }
+  // Takes sensor i back as if new: its offsets are learned again from the
+  // next samples (after a recalibration, or to re-admit it by hand).
+  void readmit(int sensor) { health_.readmit(sensor); }
   const ChannelFusion& channel_fusion(int c) const { return fusion_[c]; }
   std::uint64_t samples() const { return seq_; }
 
  private:
   void fuse_channel(int c, std::uint32_t mask, FusedSample& out);
+  void push_noise(std::uint8_t channels);
 
   PipelineConfig config_{};
   std::array<ChannelFusion, kChannels> fusion_{};
   std::array<SteadyStateFilter, kChannels> filters_{};
-  HealthGate gate_{};
+  SensorHealthModel health_{};
   LeverArmCompensator lever_{};
   ArraySample calibrated_{};
   std::uint64_t seq_ = 0;
