@@ -6,7 +6,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${BUILD:-build/main}
 dir=$(mktemp -d /tmp/imufuse-demo.XXXXXX)
-"$build/daemon/imufused" --simulate --socket "$dir/imufused.sock" --mirror "$dir/iio" 2>"$dir/imufused.log" &
+# As root the daemon would become the user imufuse (which cannot write to
+# $dir) or refuse without one: a demo keeps root.
+as_root=()
+[ "$(id -u)" -eq 0 ] && as_root=(--allow-root)
+"$build/daemon/imufused" --simulate --socket "$dir/imufused.sock" --mirror "$dir/iio" "${as_root[@]}" \
+  2>"$dir/imufused.log" &
 daemon=$!
 trap 'kill "$daemon" 2>/dev/null; wait "$daemon" 2>/dev/null; rm -rf "$dir"' EXIT
 for _ in $(seq 100); do [ -S "$dir/imufused.sock" ] && break; sleep 0.05; done

@@ -94,10 +94,12 @@ bool read_decimate(const json& v, std::uint32_t& out) {
   return true;
 }
 
+// A number; whether the filter takes it is the daemon's one rule
+// (fusion::bandwidth_error), which knows the rate.
 bool read_bandwidth(const json& v, double& out) {
   if (!v.is_number()) return false;
   out = v.get<double>();
-  return std::isfinite(out) && out > 0;
+  return std::isfinite(out);
 }
 
 // An absent field leaves `slot` empty; a present one must pass `read`.
@@ -140,9 +142,9 @@ Command parse_set(const json& j) {
     return *e;
   SetCommand s;
   if (!read_optional(j, "gyro_bandwidth", s.gyro_bandwidth_hz, read_bandwidth))
-    return bad_field(cmd, "gyro_bandwidth", "a positive number of Hz");
+    return bad_field(cmd, "gyro_bandwidth", "a number of Hz");
   if (!read_optional(j, "accel_bandwidth", s.accel_bandwidth_hz, read_bandwidth))
-    return bad_field(cmd, "accel_bandwidth", "a positive number of Hz");
+    return bad_field(cmd, "accel_bandwidth", "a number of Hz");
   if (!read_optional(j, "decimate", s.decimate, read_decimate))
     return bad_field(cmd, "decimate", kDecimateRange);
   if (!s.gyro_bandwidth_hz && !s.accel_bandwidth_hz && !s.decimate)
@@ -317,8 +319,13 @@ void encode_set_ack(const FilterSettings& now_in_effect, std::string& out) {
 void encode_status(const StatusReport& r, std::string& out) {
   ordered_json sensors = ordered_json::array();
   for (const auto& s : r.sensors)
-    sensors.push_back(ordered_json{{"index", s.index}, {"model", s.model}, {"in_use", s.in_use},
-                                   {"counters", ordered_json(s.counters)}});
+    sensors.push_back(ordered_json{
+        {"index", s.index},
+        {"model", s.model},
+        {"in_use", s.in_use},
+        {"counters", ordered_json(s.counters)},
+        {"health",
+         ordered_json{{"state", s.health}, {"reason", s.reason}, {"counters", ordered_json(s.health_counters)}}}});
   ordered_json j{{"class", "STATUS"}, {"rate", r.rate_hz}, {"samples", r.samples},
                  {"overruns", r.overruns},
                  {"jitter_ns", {{"p50", r.jitter_p50_ns}, {"p99", r.jitter_p99_ns}, {"max", r.jitter_max_ns}}},

@@ -97,6 +97,13 @@ struct SensorStatus {
   std::string model;  // "mpu9150", ...
   bool in_use = false;
   std::map<std::string, std::uint64_t> counters;  // driver counters by name
+  // The health model's view (protocol 1.3; health_known is false in a report
+  // from an older daemon): "ok", "suspect", "excluded" or "recovering", why,
+  // and its counters by name.
+  bool health_known = true;
+  std::string health = "ok";
+  std::string reason = "none";
+  std::map<std::string, std::uint64_t> health_counters;
 };
 
 // p50/p99/max of a duration over a stretch of time, how many went in, and

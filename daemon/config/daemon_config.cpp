@@ -3,14 +3,18 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <set>
 #include <sstream>
 #include <toml++/toml.h>
+#include <grp.h>
 #include <sched.h>
 
+#include "fault_spec.hpp"
 #include "imufuse/fusion/array_simulator.hpp"
+#include "quote.hpp"
 
 namespace imufuse::config {
 namespace {
@@ -40,6 +44,13 @@ class Section {
   }
 
   bool has(const std::string& key) const { return t_.contains(key); }
+
+  // "FILE:LINE:COLUMN" of the key's value, or of the table without it.
+  std::string where(const std::string& key) const {
+    const toml::node* n = t_.get(key);
+    const toml::source_region& r = n ? n->source() : t_.source();
+    return file_ + ":" + std::to_string(r.begin.line) + ":" + std::to_string(r.begin.column);
+  }
 
   template <typename T>
   void number(const std::string& key, T& out, double lo, double hi) {
@@ -174,12 +185,20 @@ class Section {
   std::set<std::string> seen_;
 };
 
-void tuning(Section& s, const std::string& type, fusion::FilterTuning& out) {
+std::string format_number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+void tuning(Section& s, const std::string& type, double rate_hz, fusion::FilterTuning& out) {
   const std::string bw = type + "_bandwidth", q = type + "_process_noise";
   if (s.has(bw) && s.has(q)) s.fail(q, "set either " + bw + " or " + q + ", not both");
   if (s.has(bw)) {
     out.by = fusion::FilterTuning::By::Bandwidth;
-    s.number(bw, out.value, 1e-6, 1e6);
+    s.number(bw, out.value, -1e300, 1e300);
+    if (const char* why = fusion::bandwidth_error(out.value, rate_hz))
+      s.fail(bw, std::string(why) + " (acquisition.rate " + format_number(rate_hz) + " Hz)");
   } else {
     s.node(bw);
   }
@@ -191,8 +210,10 @@ void tuning(Section& s, const std::string& type, fusion::FilterTuning& out) {
   }
 }
 
-void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefix, const std::string& file) {
+void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefix, const std::string& file,
+                 std::map<std::string, std::string>& positions) {
   Section sec(t, prefix, file);
+  positions[prefix + "bus"] = sec.where("bus");
   sec.number("bus", s.bus, 0, 63);
   sec.number("address", s.address, 0x08, 0x77);
   sec.string("model", s.model);
@@ -224,8 +245,47 @@ void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefi
   sec.finish();
 }
 
+[[noreturn]] void fail_at(const std::string& where, const std::string& key, const std::string& msg) {
+  throw ConfigError(where + ": " + key + ": " + msg);
+}
+
+// Each sensor on a bus the backend has, and no two on one address of a bus.
+void check_buses(const DaemonConfig& c) {
+  std::size_t buses = 0;
+  std::string what;
+  if (c.backend == Backend::Gpio) {
+    buses = c.gpio.sda.size();
+    what = "acquisition.gpio.sda has " + std::to_string(buses) + (buses == 1 ? " line" : " lines");
+  } else if (c.backend == Backend::I2cDev) {
+    buses = c.i2c_buses.size();
+    what = "acquisition.i2cdev.buses lists " + std::to_string(buses);
+  } else {
+    return;  // the simulators have a bus for every sensor
+  }
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const std::string key = "sensor[" + std::to_string(i) + "].bus";
+    const auto at = c.positions.find(key);
+    const std::string where = at != c.positions.end() ? at->second : c.source + ":1:1";
+    const SensorConfig& s = c.sensors[i];
+    if (static_cast<std::size_t>(s.bus) >= buses)
+      fail_at(where, key,
+              std::to_string(s.bus) + ", but " + what +
+                  (buses ? " (buses 0.." + std::to_string(buses - 1) + ")" : ": give one per bus"));
+    for (std::size_t j = 0; j < i; ++j)
+      if (c.sensors[j].bus == s.bus && c.sensors[j].address == s.address) {
+        char addr[8];
+        std::snprintf(addr, sizeof addr, "0x%02x", s.address);
+        fail_at(where, key,
+                std::to_string(s.bus) + " with address " + addr + " is also sensor[" + std::to_string(j) + "]'s");
+      }
+  }
+}
+
 DaemonConfig from_table(const toml::table& root, const std::string& file) {
   DaemonConfig c;
+  // Where each of acquisition.sim.faults stands: its sensor is checked once
+  // the sensors are known.
+  std::vector<toml::source_region> fault_at;
   c.source = file;
   c.sensors.clear();
   Section top(root, "", file);
@@ -237,6 +297,8 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     s.number("rate", c.rate_hz, 1, 8000);
     s.string("data_ready", c.data_ready);
     if (c.data_ready != "timer" && c.data_ready != "int") s.fail("data_ready", "must be \"timer\" or \"int\"");
+    s.number("frozen_samples", c.frozen_samples, 0, 1000);
+    if (c.frozen_samples == 1) s.fail("frozen_samples", "must be 0 (off) or 2..1000: a run of one sample is no run");
     if (const toml::table* g = s.table("gpio")) {
       Section gs(*g, "acquisition.gpio.", file);
       gs.string("chip", c.gpio.chip);
@@ -254,6 +316,19 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
       Section ss(*m, "acquisition.sim.", file);
       ss.number("seed", c.sim.seed, 0, 9.2e18);
       ss.number("stall_after", c.sim.stall_after_s, 0, 1e9);
+      if (const toml::node* n = ss.node("faults")) {
+        const toml::array* a = n->as_array();
+        if (!a) ss.fail("faults", "expected an array of strings such as \"1:dead@5\"");
+        for (const auto& e : *a) {
+          if (!e.is_string()) ss.fail(e.source(), "faults", "expected a string such as \"1:dead@5\"");
+          std::string why;
+          const std::string text = *e.value<std::string>();
+          std::optional<fusion::Fault> f = codec::parse_fault(text, fusion::kMaxSensors, &why);
+          if (!f) ss.fail(e.source(), "faults", codec::quote(text) + ": " + why);
+          c.sim.faults.push_back(*f);
+          fault_at.push_back(e.source());
+        }
+      }
       ss.finish();
     }
     if (const toml::table* i = s.table("i2cdev")) {
@@ -272,7 +347,7 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     for (std::size_t i = 0; i < a->size(); ++i) {
       SensorConfig s;
       s.bus = static_cast<int>(i);
-      read_sensor(*(*a)[i].as_table(), s, "sensor[" + std::to_string(i) + "].", file);
+      read_sensor(*(*a)[i].as_table(), s, "sensor[" + std::to_string(i) + "].", file, c.positions);
       c.sensors.push_back(s);
     }
   }
@@ -284,15 +359,21 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
               std::pair{"average-lowpass", fusion::Method::AverageLowpass}});
     s.choice("discretization", c.fusion.discretization,
              {std::pair{"exact", fusion::Discretization::Exact}, std::pair{"paper", fusion::Discretization::Paper}});
-    tuning(s, "gyro", c.fusion.gyro);
-    tuning(s, "accel", c.fusion.accel);
-    if (c.fusion.gyro.by == fusion::FilterTuning::By::Bandwidth && c.fusion.gyro.value >= c.rate_hz / 2)
-      s.fail("gyro_bandwidth", "must be below half the sample rate");
-    if (c.fusion.accel.by == fusion::FilterTuning::By::Bandwidth && c.fusion.accel.value >= c.rate_hz / 2)
-      s.fail("accel_bandwidth", "must be below half the sample rate");
+    tuning(s, "gyro", c.rate_hz, c.fusion.gyro);
+    tuning(s, "accel", c.rate_hz, c.fusion.accel);
     s.number("correlation", c.fusion.correlation, -0.99, 0.99);
-    s.number("stuck_samples", c.fusion.stuck_samples, 0, 1000000);
-    s.number("outlier_sigma", c.fusion.outlier_sigma, 0, 1e6);
+    fusion::SensorHealthConfig& h = c.fusion.health;
+    s.number("stuck_samples", h.stuck_samples, 0, 1000000);
+    s.number("missing_samples", h.missing_samples, 1, 1000000);
+    s.number("saturated_samples", h.saturated_samples, 1, 1000000);
+    s.number("inconsistency_sigma", h.inconsistency_sigma, 0, 1e6);
+    s.number("suspect_samples", h.suspect_samples, 1, 1000000);
+    s.number("recover_samples", h.recover_samples, 0, 100000000);
+    s.number("outlier_sigma", h.outlier_sigma, 0, 1e6);
+    s.number("offset_tau", h.offset_tau_s, 0.01, 1e6);
+    s.number("scale_tolerance", h.scale_tolerance, 0, 1);
+    s.boolean("adaptive_noise", h.adaptive_noise);
+    s.number("adaptive_tau", h.adaptive_tau_s, 0.01, 1e6);
     s.number("angular_accel_cutoff", c.fusion.angular_accel_cutoff_hz, 0.01, 1e4);
     s.finish();
   }
@@ -320,9 +401,15 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
   if (const toml::table* t = top.table("socket")) {
     Section s(*t, "socket.", file);
     s.string("path", c.socket.path);
+    // sockaddr_un holds 108 bytes, the terminating NUL included.
+    if (s.has("path") && (c.socket.path.empty() || c.socket.path.size() > 107))
+      s.fail("path", c.socket.path.empty() ? "must name a file (it is empty)"
+                                           : "longer than the 107 bytes a Unix socket path may have");
     s.number("mode", c.socket.mode, 0, 0777);
     s.string("group", c.socket.group);
     s.string("admin_group", c.socket.admin_group);
+    if (s.has("group")) c.positions["socket.group"] = s.where("group");
+    if (s.has("admin_group")) c.positions["socket.admin_group"] = s.where("admin_group");
     s.number("max_clients", c.socket.max_clients, 1, 4096);
     s.number("max_clients_per_uid", c.socket.max_clients_per_uid, 1, 4096);
     if (s.has("reserved_admin_slots")) {
@@ -343,7 +430,15 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     Section s(*t, "mirror.", file);
     s.boolean("enabled", c.mirror.enabled);
     s.string("path", c.mirror.path);
+    if (s.has("path") && c.mirror.path.empty()) s.fail("path", "must name a directory (it is empty)");
     s.number("rate", c.mirror.rate_hz, 0.1, 1000);
+    s.finish();
+  }
+
+  if (const toml::table* t = top.table("daemon")) {
+    Section s(*t, "daemon.", file);
+    s.string("user", c.daemon.user);
+    if (c.daemon.user.empty()) s.fail("user", "must name a user (the one a daemon started as root becomes)");
     s.finish();
   }
   top.finish();
@@ -355,6 +450,24 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
       throw ConfigError(file + ":1:1: sensor: no [[sensor]] tables: the " +
                         std::string(backend_name(c.backend)) + " backend needs at least one");
     }
+  }
+  check_buses(c);
+  for (std::size_t k = 0; k < c.sim.faults.size(); ++k) {
+    const fusion::Fault& f = c.sim.faults[k];
+    auto fail = [&](const std::string& msg) {
+      std::ostringstream s;
+      s << file << ":" << fault_at[k].begin.line << ":" << fault_at[k].begin.column << ": acquisition.sim.faults: "
+        << msg;
+      throw ConfigError(s.str());
+    };
+    if (c.backend != Backend::Sim && c.backend != Backend::SimWire)
+      fail("only the sim and sim-wire backends simulate faults");
+    if (f.sensor >= static_cast<int>(c.sensors.size()))
+      fail("sensor " + std::to_string(f.sensor) + " does not exist (sensors 0.." +
+           std::to_string(c.sensors.size() - 1) + ")");
+    if (c.backend == Backend::SimWire && f.kind != fusion::Fault::Kind::Dead && f.kind != fusion::Fault::Kind::Stuck)
+      fail("the sim-wire backend simulates dead and stuck sensors on the wire; bias, step, ramp and noise "
+           "need the sim backend");
   }
   return c;
 }
@@ -434,8 +547,7 @@ fusion::PipelineConfig to_pipeline_config(
   p.gyro = c.fusion.gyro;
   p.accel = c.fusion.accel;
   p.angular_accel_cutoff_hz = c.fusion.angular_accel_cutoff_hz;
-  p.gate.stuck_samples = c.fusion.stuck_samples;
-  p.gate.outlier_sigma = c.fusion.outlier_sigma;
+  p.gate = c.fusion.health;
   constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
   for (std::size_t i = 0; i < c.sensors.size(); ++i) {
     const SensorConfig& s = c.sensors[i];
@@ -476,6 +588,36 @@ fusion::PipelineConfig to_pipeline_config(
     }
   }
   return p;
+}
+
+namespace {
+
+bool group_exists(const std::string& name) {
+  std::vector<char> buf(16384);
+  group g{};
+  group* out = nullptr;
+  return getgrnam_r(name.c_str(), &g, buf.data(), buf.size(), &out) == 0 && out;
+}
+
+}  // namespace
+
+std::vector<std::string> check_on_host(const DaemonConfig& c) {
+  std::vector<std::string> warnings;
+  auto where = [&](const char* key) {
+    const auto at = c.positions.find(key);
+    return at != c.positions.end() ? at->second : c.source;
+  };
+  // The socket's group is what lets its clients in: without it the daemon
+  // would serve a socket nobody meant to be able to use.
+  if (!c.socket.group.empty() && !group_exists(c.socket.group))
+    fail_at(where("socket.group"), "socket.group",
+            "no group '" + c.socket.group + "' on this system; create it (the package's sysusers.d does) or "
+            "remove the key for the daemon's own group");
+  // Without the admin group only root may `set`: a daemon that still serves.
+  if (!c.socket.admin_group.empty() && !group_exists(c.socket.admin_group))
+    warnings.push_back(where("socket.admin_group") + ": socket.admin_group: no group '" + c.socket.admin_group +
+                       "' on this system: only root may use `set`");
+  return warnings;
 }
 
 }  // namespace imufuse::config

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -70,8 +71,9 @@ struct FusionConfig {
   fusion::FilterTuning gyro{fusion::FilterTuning::By::Bandwidth, 10.0};
   fusion::FilterTuning accel{fusion::FilterTuning::By::Bandwidth, 10.0};
   double correlation = 0;          // common white-noise correlation between sensors
-  int stuck_samples = 25;
-  double outlier_sigma = 0;
+  // The sensor health model's thresholds (fusion/sensor_health.hpp); the
+  // full scales come from the sensors' ranges, not from here.
+  fusion::SensorHealthConfig health{};
   double angular_accel_cutoff_hz = 20;
 };
 
@@ -116,11 +118,20 @@ struct MirrorConfig {
   double rate_hz = 10;
 };
 
+// [daemon]: the process itself. `user` is the account a daemon started as
+// root becomes once its devices are open (imufused --allow-root keeps root).
+struct ProcessConfig {
+  std::string user = "imufuse";
+};
+
 struct DaemonConfig {
   std::string source = "(built-in defaults)";
+  // "FILE:LINE:COLUMN" of the keys that check_on_host() looks at, when given.
+  std::map<std::string, std::string> positions;
   Backend backend = Backend::Sim;
   double rate_hz = 200;
   std::string data_ready = "timer";  // timer | int
+  int frozen_samples = 4;            // identical 14-byte samples in a row that reset a part, 0 = off
   GpioConfig gpio;
   std::vector<std::string> i2c_buses;
   SimConfig sim;
@@ -129,10 +140,17 @@ struct DaemonConfig {
   RealtimeConfig realtime;
   SocketConfig socket;
   MirrorConfig mirror;
+  ProcessConfig daemon;
 };
 
 // Parses a file / a string (name used in messages). Throws ConfigError.
 DaemonConfig load_config_file(const std::string& path);
+
+// The checks of a loaded config against the machine it is on: the groups it
+// names. Throws ConfigError (FILE:LINE:COLUMN: KEY: ...) for what the daemon
+// would refuse; returns warnings for what it would run with. imufused runs it
+// before --check-config answers and before it starts, so the two agree.
+std::vector<std::string> check_on_host(const DaemonConfig& c);
 DaemonConfig parse_config(const std::string& text, const std::string& name);
 
 // The embedded default: the simulated array with the paper's Table 1 noise at 200 Hz.

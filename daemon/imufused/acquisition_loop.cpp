@@ -143,6 +143,10 @@ void AcquisitionLoop::run() {
     } else {
       pipeline_.process(in, out.fused);
       out.calibrated = pipeline_.calibrated();
+      for (int i = 0; i < in.n_sensors; ++i) {
+        const fusion::SensorHealth& h = pipeline_.health(i);
+        out.health[static_cast<std::size_t>(i)] = {h.state, h.reason, h.counters};
+      }
       out.queued_ns = now_ns();
       if (!queue_.push(out)) stats_.queue_full.fetch_add(1, std::memory_order_relaxed);
       stats_.last_cycle_ns.store(out.queued_ns - woke, std::memory_order_relaxed);

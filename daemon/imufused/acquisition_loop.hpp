@@ -17,10 +17,20 @@
 
 namespace imufuse::daemon {
 
+// What status, top and the mirror show of a sensor's health: the pipeline's
+// SensorHealth without its per-channel detail (a few bytes a sensor, copied
+// with every sample so the I/O thread reads it without a lock).
+struct HealthSnapshot {
+  fusion::HealthState state = fusion::HealthState::Ok;
+  fusion::HealthReason reason = fusion::HealthReason::None;
+  fusion::HealthCounters counters{};
+};
+
 struct OutputSample {
   fusion::ArraySample input;       // sensor frame, as read (the IIO mirror's raw values)
   fusion::FusedSample fused;
   fusion::ArraySample calibrated;  // what `raw: true` clients get
+  std::array<HealthSnapshot, fusion::kMaxSensors> health{};
   std::int64_t read_start_ns = 0;
   std::int64_t read_end_ns = 0;
   std::int64_t queued_ns = 0;      // when the cycle handed it off

@@ -58,6 +58,8 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   // Claim what this daemon will own before touching anything: a second
   // daemon started by mistake stops here (exit 78), before it resets the
   // first one's sensors, binds over its socket or rewrites its mirror.
+  // As root, the directories those claims live in become the user's first.
+  privileges_prepare(options_.privileges, config_);
   server_ = std::make_unique<Server>(io_, *this, config_.socket);
   server_->set_decimate(static_cast<std::uint32_t>(config_.socket.decimate));
   if (config_.mirror.enabled) mirror_ = std::make_unique<IioMirror>(config_.mirror.path, config_);
@@ -70,6 +72,9 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   event_.assign(event_fd_);
 
   server_->listen();
+  // The devices are open and the socket bound with its socket.group: root
+  // is not needed after this (issue 12); the mirror is the user's own.
+  privileges_drop(options_.privileges, config_, server_->activated());
   if (mirror_)
     mirror_->create(source_->sensors(), nominal_bandwidth(gyro_tuning_, pc, 0), nominal_bandwidth(accel_tuning_, pc, 3));
   loop_ = std::make_unique<AcquisitionLoop>(*source_, pipeline_, config_.rate_hz, config_.realtime, &Daemon::wake,
@@ -190,7 +195,7 @@ void Daemon::on_tick() {
   }
   // (A tick may come a little early: allow 5 % so the mirror keeps its rate.)
   if (mirror_ && now - last_mirror_ >= std::chrono::duration<double>(0.95 / config_.mirror.rate_hz)) {
-    auto req = mirror_->poll_writes(settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz, config_.rate_hz / 2);
+    auto req = mirror_->poll_writes(settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz, config_.rate_hz);
     codec::SetCommand set;
     set.gyro_bandwidth_hz = req.gyro_bandwidth_hz;
     set.accel_bandwidth_hz = req.accel_bandwidth_hz;
@@ -216,9 +221,13 @@ void Daemon::on_tick() {
   });
 }
 
+// The filter's rule at this daemon's rate.
+const char* Daemon::bandwidth_error(double hz) const { return fusion::bandwidth_error(hz, config_.rate_hz); }
+
 bool Daemon::set_bandwidth(fusion::SensorType type, double hz, std::string* why) {
-  if (!(hz > 0) || !(hz < config_.rate_hz / 2)) {
-    *why = "bandwidth must be in (0, " + std::to_string(config_.rate_hz / 2) + ") Hz";
+  if (const char* e = bandwidth_error(hz)) {
+    *why = (type == fusion::SensorType::Gyro ? "gyro_bandwidth: " : "accel_bandwidth: ") + std::string(e) +
+           " (" + std::to_string(config_.rate_hz) + " Hz)";
     return false;
   }
   const fusion::FilterTuning t{fusion::FilterTuning::By::Bandwidth, hz};
@@ -235,9 +244,11 @@ std::string Daemon::apply_set(const codec::SetCommand& set) {
     return "fusion.method = \"average\" has no filter to tune";
   std::string why;
   // Validate everything before changing anything.
-  for (auto v : {set.gyro_bandwidth_hz, set.accel_bandwidth_hz})
-    if (v && !(*v > 0 && *v < config_.rate_hz / 2))
-      return "bandwidth must be in (0, " + std::to_string(config_.rate_hz / 2) + ") Hz";
+  const std::string rate = " (" + std::to_string(config_.rate_hz) + " Hz)";
+  if (set.gyro_bandwidth_hz)
+    if (const char* e = bandwidth_error(*set.gyro_bandwidth_hz)) return "gyro_bandwidth: " + std::string(e) + rate;
+  if (set.accel_bandwidth_hz)
+    if (const char* e = bandwidth_error(*set.accel_bandwidth_hz)) return "accel_bandwidth: " + std::string(e) + rate;
   if (set.gyro_bandwidth_hz && !set_bandwidth(fusion::SensorType::Gyro, *set.gyro_bandwidth_hz, &why)) return why;
   if (set.accel_bandwidth_hz && !set_bandwidth(fusion::SensorType::Accel, *set.accel_bandwidth_hz, &why)) return why;
   if (set.decimate) server_->set_decimate(*set.decimate);
@@ -295,6 +306,12 @@ codec::StatusReport Daemon::status() const {
     const SensorCounters c = source_->counters(static_cast<int>(i));
     s.counters = {{"bad_transfer", c.bad_transfer}, {"nack", c.nack}, {"register_mismatch", c.register_mismatch},
                   {"reset", c.reset}, {"stuck", c.stuck}};
+    if (have_latest_) {
+      const HealthSnapshot& h = latest_.health[i];
+      s.health = fusion::health_state_name(h.state);
+      s.reason = fusion::health_reason_name(h.reason);
+      for (const fusion::NamedCounter& n : fusion::health_counter_list(h.counters)) s.health_counters[n.name] = n.value;
+    }
     r.sensors.push_back(std::move(s));
   }
   return r;
@@ -369,6 +386,7 @@ int Daemon::run() {
            IMUFUSE_VERSION, source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
            mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", loop_->cpu(),
            loop_->realtime_scheduling() ? config_.realtime.priority : 0, io_cpu_, io_priority_);
+  for (const std::string& w : options_.config_warnings) log_warning("%s", w.c_str());
   on_tick();
   io_.run();
   return 0;

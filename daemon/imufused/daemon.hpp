@@ -16,6 +16,7 @@
 #include "daemon_config.hpp"
 #include "iio_mirror.hpp"
 #include "notifier.hpp"
+#include "privileges.hpp"
 #include "recent_histogram.hpp"
 #include "server.hpp"
 #include "session_host.hpp"
@@ -27,6 +28,10 @@ struct DaemonOptions {
   std::optional<std::string> socket_path;
   std::optional<std::string> mirror_path;
   std::optional<double> rate_hz;
+  PrivilegePlan privileges;  // what to do about root (privileges_plan)
+  // config::check_on_host()'s warnings: logged once the daemon runs, so that a
+  // start that fails says one thing, the reason it failed.
+  std::vector<std::string> config_warnings;
 };
 
 class Daemon final : public SessionHost {
@@ -54,6 +59,7 @@ class Daemon final : public SessionHost {
   void stop(int signal);
   std::string status_line() const;
   bool set_bandwidth(fusion::SensorType type, double hz, std::string* why);
+  const char* bandwidth_error(double hz) const;
   static void wake(void* self);
 
   config::DaemonConfig config_;

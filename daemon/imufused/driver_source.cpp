@@ -142,6 +142,7 @@ void DriverSource::Impl::build_drivers() {
   // not slower than the loop, so every cycle reads a new sample.
   const auto k = std::clamp<long>(static_cast<long>(std::floor(drv::mpu::kInternalRateHz / cfg.rate_hz)), 1, 256);
   drv::MpuSettings base;
+  base.frozen_samples = static_cast<std::uint16_t>(cfg.frozen_samples);
   base.sample_rate_hz = static_cast<std::uint32_t>(std::ceil(static_cast<double>(drv::mpu::kInternalRateHz) / k));
 
   for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {

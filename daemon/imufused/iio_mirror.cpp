@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "imufuse/fusion/steady_state_filter.hpp"
+#include "quote.hpp"
 #include "log.hpp"
 
 namespace imufuse::daemon {
@@ -40,8 +42,13 @@ std::string integer(double v) { return std::to_string(static_cast<long long>(std
 bool is_writable(std::string_view attr) { return attr == kGyroBwAttr || attr == kAccelBwAttr; }
 
 // The raw files of a device, in the order of IioMirror::RawValue.
-constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw", "in_accel_x_raw",
-                                    "in_accel_y_raw",   "in_accel_z_raw",   "in_temp_raw"};
+// The last three are not IIO ABI (there is none for health): the health
+// model's state, its reason and its counters ("name value" lines), on the
+// physical devices only (docs/iio-mirror.md).
+constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw",
+                                    "in_accel_x_raw",   "in_accel_y_raw",   "in_accel_z_raw",
+                                    "in_temp_raw",      "health_state",     "health_reason",
+                                    "health_counters"};
 
 // What a device's watch reports: anything in it removed or moved away, or the
 // directory itself. (A rename over an existing file, which is how we write,
@@ -156,7 +163,10 @@ void IioMirror::write_raw(Device& d, RawValue v, long long value) {
   char buf[24];
   auto [end, ec] = std::to_chars(buf, buf + sizeof buf - 1, value);
   *end++ = '\n';
-  const std::string_view text(buf, static_cast<std::size_t>(end - buf));
+  write_changed(d, v, std::string_view(buf, static_cast<std::size_t>(end - buf)));
+}
+
+void IioMirror::write_changed(Device& d, RawValue v, std::string_view text) {
   std::string& held = d.raw_text[v];
   if (text == held) return;  // a rename for an unchanged value is wasted work
   if (replace(d, kRawAttr[v], text)) held.assign(text);
@@ -329,6 +339,15 @@ void IioMirror::update(const OutputSample& o) {
       if (s.has(3 + a)) write_raw(dev, RawValue(kAccelX + a), lsb(s.accel[a], info.accel_scale));
     }
     if (s.temp_valid) write_raw(dev, kTemp, std::llround(s.temp / info.temp_scale - info.temp_offset));
+    const HealthSnapshot& h = o.health[i];
+    std::string text = fusion::health_state_name(h.state);
+    write_changed(dev, kHealthState, text += '\n');
+    text = fusion::health_reason_name(h.reason);
+    write_changed(dev, kHealthReason, text += '\n');
+    text.clear();
+    for (const fusion::NamedCounter& c : fusion::health_counter_list(h.counters))
+      ((text += c.name) += ' ') += std::to_string(c.value) += '\n';
+    write_changed(dev, kHealthCounters, text);
   }
 }
 
@@ -342,7 +361,7 @@ std::optional<std::string> IioMirror::read_attr(const Device& d, const char* att
   return text;
 }
 
-IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_accel, double nyquist) {
+IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_accel, double rate_hz) {
   Request r;
   if (devices_.empty()) return r;
   repair();
@@ -364,12 +383,12 @@ IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_ac
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     while (end && (*end == '\n' || *end == ' ')) ++end;
-    if (end == text.c_str() || (end && *end) || !(v > 0) || !(v < nyquist)) {
+    const bool number = end != text.c_str() && !(end && *end);
+    if (const char* why = number ? fusion::bandwidth_error(v, rate_hz) : "must be a number of Hz") {
       written = micro(current) + "\n";
       write(dev0, attr, micro(current));  // first, so the log line means it is done
-      log_warning("mirror: %s: rejected '%.*s' (need a number in (0, %g) Hz); reverted", attr,
-                  static_cast<int>(text.find('\n') == std::string::npos ? text.size() : text.find('\n')),
-                  text.c_str(), nyquist);
+      const std::string shown = codec::quote(std::string_view(text).substr(0, text.find('\n')));
+      log_warning("mirror: %s: rejected %s: %s (sample rate %g Hz); reverted", attr, shown.c_str(), why, rate_hz);
       return;
     }
     out = v;

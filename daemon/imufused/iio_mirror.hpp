@@ -65,7 +65,8 @@ class IioMirror {
   struct Request {
     std::optional<double> gyro_bandwidth_hz, accel_bandwidth_hz;
   };
-  Request poll_writes(double current_gyro_hz, double current_accel_hz, double nyquist_hz);
+  // Valid is what fusion::bandwidth_error() accepts at `rate_hz`.
+  Request poll_writes(double current_gyro_hz, double current_accel_hz, double rate_hz);
   // After a change from elsewhere (socket `set`, SIGHUP).
   void set_bandwidths(double gyro_hz, double accel_hz);
 
@@ -74,8 +75,12 @@ class IioMirror {
   const std::string& root() const { return root_; }
 
  private:
-  // The seven values of a device that change with every sample.
-  enum RawValue { kGyroX, kGyroY, kGyroZ, kAccelX, kAccelY, kAccelZ, kTemp, kRawValues };
+  // The values of a device that change with the samples: seven raw values,
+  // and on a physical sensor its health.
+  enum RawValue {
+    kGyroX, kGyroY, kGyroZ, kAccelX, kAccelY, kAccelZ, kTemp,
+    kHealthState, kHealthReason, kHealthCounters, kRawValues
+  };
   struct Device {
     std::string path;
     int fd = -1;                                     // the directory, held open
@@ -87,6 +92,8 @@ class IioMirror {
 
   void write(Device& d, const char* attr, std::string_view value);
   void write_raw(Device& d, RawValue v, long long value);
+  // Replaces the file of `v` with `text` (newline included) unless it holds it already.
+  void write_changed(Device& d, RawValue v, std::string_view text);
   bool replace(Device& d, const char* attr, std::string_view text);
   void failed(Device& d, const char* attr, const char* what);
   // The file's text, or nullopt when it does not exist.

@@ -1,5 +1,5 @@
 // imufused [--config PATH] [--simulate] [--socket PATH] [--mirror DIR]
-//          [--rate HZ] [--check-config] [--verbose]
+//          [--rate HZ] [--check-config] [--allow-root] [--verbose]
 #include <boost/program_options.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -23,7 +23,7 @@ constexpr int kExitConfig = 78;
 int main(int argc, char** argv) {
   po::options_description desc(
       "usage: imufused [--config PATH] [--simulate] [--socket PATH] [--mirror DIR]\n"
-      "                [--rate HZ] [--check-config] [--verbose]\n\n"
+      "                [--rate HZ] [--check-config] [--allow-root] [--verbose]\n\n"
       "The imufuse daemon: reads the IMU array in a real-time thread, fuses it into one\n"
       "virtual IMU and serves it on a Unix socket (protocol v1, docs/protocol.md) and an\n"
       "IIO-style mirror. Without --config it reads " +
@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
       ("mirror", po::value(&mirror_path), "IIO mirror directory, overriding mirror.path")
       ("rate", po::value(&rate), "sample rate in Hz, overriding acquisition.rate")
       ("check-config", "validate the configuration and exit (0 valid, 78 not)")
+      ("allow-root", "as root, keep running as root; without it root becomes daemon.user once the devices "
+                     "are open, or the daemon exits 78 when there is no such user")
       ("verbose,v", "debug messages")
       ("version", "print the version and exit")
       ("help,h", "show this help and exit");
@@ -84,17 +86,23 @@ int main(int argc, char** argv) {
       sim.realtime = cfg.realtime;
       sim.socket = cfg.socket;
       sim.mirror = cfg.mirror;
+      sim.daemon = cfg.daemon;
       sim.rate_hz = cfg.rate_hz;
       sim.source = cfg.source;
+      sim.positions = cfg.positions;
       cfg = std::move(sim);
     }
     if (vm.count("rate")) cfg.rate_hz = rate;
     config::to_pipeline_config(cfg);  // noise densities present, ranges consistent
+    // What this machine must have (the groups): the same check for
+    // --check-config and for a start (which logs the warnings once it runs).
+    opts.config_warnings = config::check_on_host(cfg);
   } catch (const config::ConfigError& e) {
     std::fprintf(stderr, "<3>imufused: %s\n", e.what());
     return kExitConfig;
   }
   if (vm.count("check-config")) {
+    for (const std::string& w : opts.config_warnings) std::fprintf(stderr, "<4>imufused: %s\n", w.c_str());
     std::printf("%s: ok (%s backend, %zu sensors, %g Hz)\n", cfg.source.c_str(), config::backend_name(cfg.backend),
                 cfg.sensors.size(), cfg.rate_hz);
     return 0;
@@ -103,6 +111,8 @@ int main(int argc, char** argv) {
   if (vm.count("mirror")) opts.mirror_path = mirror_path;
   if (vm.count("rate")) opts.rate_hz = rate;
   try {
+    // Before anything is opened: a root that could not drop must not start.
+    opts.privileges = daemon::privileges_plan(cfg, vm.count("allow-root") > 0);
     daemon::Daemon d(std::move(cfg), std::move(opts));
     return d.run();
   } catch (const config::ConfigError& e) {

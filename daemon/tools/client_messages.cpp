@@ -111,6 +111,14 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
       s.model = e.at("model").get<std::string>();
       s.in_use = e.at("in_use").get<bool>();
       for (const auto& [name, value] : e.at("counters").items()) s.counters[name] = value.get<std::uint64_t>();
+      if (const auto h = e.find("health"); h != e.end()) {
+        s.health = h->at("state").get<std::string>();
+        s.reason = h->at("reason").get<std::string>();
+        for (const auto& [name, value] : h->at("counters").items())
+          s.health_counters[name] = value.get<std::uint64_t>();
+      } else {
+        s.health_known = false;
+      }
       r.sensors.push_back(std::move(s));
     }
     out = std::move(r);

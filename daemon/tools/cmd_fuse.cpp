@@ -61,12 +61,14 @@ struct Options {
   std::optional<fusion::Discretization> disc;
 };
 
-std::optional<fusion::FilterTuning> tuning_option(const po::variables_map& vm, const std::string& type) {
+std::optional<fusion::FilterTuning> tuning_option(const po::variables_map& vm, const std::string& type,
+                                                  double rate_hz) {
   const std::string bw = type + "-bandwidth", q = type + "-process-noise";
   if (vm.count(bw) && vm.count(q)) throw std::invalid_argument("give --" + bw + " or --" + q + ", not both");
   if (vm.count(bw)) {
     double v = vm[bw].as<double>();
-    if (!(v > 0)) throw std::invalid_argument("--" + bw + " must be positive");
+    if (const char* why = fusion::bandwidth_error(v, rate_hz))
+      throw std::invalid_argument("--" + bw + " " + why + " (--rate " + std::to_string(rate_hz) + " Hz)");
     return fusion::FilterTuning{fusion::FilterTuning::By::Bandwidth, v};
   }
   if (vm.count(q)) {
@@ -121,8 +123,8 @@ int cmd_fuse(int argc, char** argv) {
 
   try {
     if (!(o.rate > 0) || !std::isfinite(o.rate)) return fail(cmd, "--rate must be positive", kExitUsage);
-    o.gyro = tuning_option(vm, "gyro");
-    o.accel = tuning_option(vm, "accel");
+    o.gyro = tuning_option(vm, "gyro", o.rate);
+    o.accel = tuning_option(vm, "accel", o.rate);
     if (!parse_number_list(gyro_nd, o.gyro_nd)) return fail(cmd, "--gyro-noise-density: expected N1,N2,...", kExitUsage);
     if (!parse_number_list(accel_nd, o.accel_nd)) return fail(cmd, "--accel-noise-density: expected N1,N2,...", kExitUsage);
     if (vm.count("method")) {

@@ -42,8 +42,9 @@ bool parse_settings(const std::vector<std::string>& args, codec::SetCommand& set
     const std::string& value = args[i + 1];
     if (name == "gyro-bandwidth" || name == "accel-bandwidth") {
       double hz = 0;
-      if (!full_parse(value, hz) || !std::isfinite(hz) || !(hz > 0)) {
-        err = name + ": " + codec::quote(value) + " is not a positive number of Hz";
+      // The range is the daemon's to judge (fusion::bandwidth_error, at its rate).
+      if (!full_parse(value, hz) || !std::isfinite(hz)) {
+        err = name + ": " + codec::quote(value) + " is not a number of Hz";
         return false;
       }
       (name[0] == 'g' ? set.gyro_bandwidth_hz : set.accel_bandwidth_hz) = hz;

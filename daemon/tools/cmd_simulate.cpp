@@ -21,6 +21,7 @@
 #include "cli_options.hpp"
 #include "commands.hpp"
 #include "csv.hpp"
+#include "fault_spec.hpp"
 #include "imufuse/fusion/array_simulator.hpp"
 #include "noise_file.hpp"
 #include "quote.hpp"
@@ -121,62 +122,6 @@ std::optional<MotionProfile> parse_profile(const std::string& text, std::string*
     return p;
   }
   return std::nullopt;
-}
-
-// The channel names of the CSV columns, in the order of SPEC §2.
-constexpr std::array<std::string_view, fusion::kChannels> kChannelNames{"gyro_x",  "gyro_y",  "gyro_z",
-                                                                       "accel_x", "accel_y", "accel_z"};
-
-std::optional<Fault> parse_fault(const std::string& text, int n_sensors, std::string* err) {
-  *err = "bad --fault " + quote(text) +
-         ": expected IDX:KIND@T_S with KIND dead, stuck, bias:VALUE[:CH], step:VALUE:CH, "
-         "ramp:RATE[:CH] or noise:FACTOR[:CH]";
-  const std::size_t at = text.rfind('@');
-  if (at == std::string::npos) return std::nullopt;
-  Fault fault;
-  if (!parse_number(std::string_view(text).substr(at + 1), fault.t_s)) return std::nullopt;
-  if (fault.t_s < 0) {
-    *err = "bad --fault " + quote(text) + ": the time must be >= 0";
-    return std::nullopt;
-  }
-  const std::vector<std::string_view> f = split(std::string_view(text).substr(0, at), ':');
-  if (f.size() < 2 || !parse_integer(f[0], fault.sensor)) return std::nullopt;
-  if (fault.sensor < 0 || fault.sensor >= n_sensors) {
-    *err = "bad --fault " + quote(text) + ": sensor index " + std::string(f[0]) + " is not in 0.." +
-           std::to_string(n_sensors - 1);
-    return std::nullopt;
-  }
-  const std::string_view kind = f[1];
-  if (kind == "dead" || kind == "stuck") {
-    if (f.size() != 2) return std::nullopt;
-    fault.kind = kind == "dead" ? Fault::Kind::Dead : Fault::Kind::Stuck;
-    return fault;
-  }
-  if (kind != "bias" && kind != "step" && kind != "ramp" && kind != "noise") return std::nullopt;
-  if (f.size() < 3 || f.size() > 4) return std::nullopt;
-  if (!parse_number(f[2], fault.value)) return std::nullopt;
-  if (f.size() == 4) {
-    const auto it = std::find(kChannelNames.begin(), kChannelNames.end(), f[3]);
-    if (it == kChannelNames.end()) {
-      *err = "bad --fault " + quote(text) + ": channel " + quote(f[3]) +
-             " is not one of gyro_x, gyro_y, gyro_z, accel_x, accel_y, accel_z";
-      return std::nullopt;
-    }
-    fault.channel = static_cast<int>(it - kChannelNames.begin());
-  } else if (kind == "step") {
-    *err = "bad --fault " + quote(text) + ": a step is on one channel: IDX:step:VALUE:CH@T_S, e.g. 0:step:0.01:gyro_x@5";
-    return std::nullopt;
-  }
-  if (kind == "noise") {
-    fault.kind = Fault::Kind::Noise;
-    if (fault.value < 0) {
-      *err = "bad --fault " + quote(text) + ": the noise factor must be >= 0";
-      return std::nullopt;
-    }
-  } else {
-    fault.kind = kind == "ramp" ? Fault::Kind::Ramp : Fault::Kind::Bias;
-  }
-  return fault;
 }
 
 std::vector<std::string> column_names(int n) {
@@ -290,8 +235,8 @@ std::optional<int> build_config(const Options& o, fusion::SimulatorConfig& cfg, 
     return fail(kCmd, msg, kExitUsage);
   }
   for (const std::string& f : o.faults) {
-    std::optional<Fault> fault = parse_fault(f, n, &err);
-    if (!fault) return fail(kCmd, err, kExitUsage);
+    std::optional<Fault> fault = codec::parse_fault(f, n, &err);
+    if (!fault) return fail(kCmd, "bad --fault " + quote(f) + ": " + err, kExitUsage);
     cfg.faults.push_back(*fault);
   }
   if (const char* why = fusion::ArraySimulator::config_error(cfg))

@@ -1,5 +1,6 @@
 // imufuse status: what the daemon is doing, for people or (--json) scripts.
 #include <cstdio>
+#include <string>
 
 #include "cli_options.hpp"
 #include "client_messages.hpp"
@@ -16,7 +17,8 @@ constexpr const char* kSynopsis =
     "Shows the daemon's backend, the measured rate of the fused stream, samples,\n"
     "overruns, the period jitter of the acquisition thread and the latency of its\n"
     "samples (over the daemon's life, then over the last seconds), clients and the samples\n"
-    "dropped for slow ones, the filter settings and each sensor's counters.\n"
+    "dropped for slow ones, the filter settings, and each sensor's health (ok, suspect,\n"
+    "excluded or recovering, and why) and counters.\n"
     "--json prints the daemon's STATUS message as it is (docs/protocol.md).";
 
 double us(std::int64_t ns) { return static_cast<double>(ns) / 1000.0; }
@@ -70,12 +72,19 @@ void print_report(const DaemonClient& client, const codec::StatusReport& r) {
   std::printf("  sensors     %zu, %zu in use\n", r.sensors.size(), in_use);
   for (const auto& s : r.sensors) {
     std::printf("    %d  %-8s  %-7s", s.index, s.model.c_str(), s.in_use ? "in use" : "unused");
+    if (s.health_known)
+      std::printf("  %-10s %-12s", s.health.c_str(), s.reason == "none" ? "" : s.reason.c_str());
     const char* sep = "  ";
     for (const auto& [name, value] : s.counters) {
       std::printf("%s%s %llu", sep, name.c_str(), static_cast<unsigned long long>(value));
       sep = ", ";
     }
     std::printf("\n");
+    // The health counters that are not zero: what took this sensor out, and how often.
+    std::string health;
+    for (const auto& [name, value] : s.health_counters)
+      if (value) health += (health.empty() ? "" : ", ") + name + " " + std::to_string(value);
+    if (!health.empty()) std::printf("       health: %s\n", health.c_str());
   }
 }
 

@@ -33,8 +33,9 @@ constexpr const char* kCmd = "top";
 constexpr const char* kSynopsis =
     "imufuse top [--once] [--interval S] [--socket PATH]\n\n"
     "A live view of the daemon: the stream's rate, the sensors in use, the fused gyro\n"
-    "(deg/s and rad/s) and accelerometer, and each sensor's residual, its calibrated\n"
-    "value minus the fused one per axis, averaged over the last interval. q or Ctrl-C\n"
+    "(deg/s and rad/s) and accelerometer, and each sensor's health (ok, suspect,\n"
+    "excluded or recovering, and why) and residual, its calibrated value minus the\n"
+    "fused one per axis, averaged over the last interval. q or Ctrl-C\n"
     "quits. When stdout is not a terminal the frames are printed one after another;\n"
     "--once prints a single frame and exits.";
 
@@ -190,13 +191,18 @@ std::string render(const View& v, const Window& w, double interval_s) {
 
   appendf(out, "  residuals: sensor - fused, mean of the last %.2f s (%llu samples)\n", interval_s,
           static_cast<unsigned long long>(w.samples));
-  appendf(out, "  %-8s %-8s %-7s %10s %10s %10s   %10s %10s %10s\n", "sensor", "model", "state", "gyro x", "y",
-          "z", "accel x", "y", "z");
-  appendf(out, "  %-8s %-8s %-7s %32s   %32s\n", "", "", "", "deg/s", "m/s^2");
+  appendf(out, "  %-8s %-8s %-10s %-12s %10s %10s %10s   %10s %10s %10s\n", "sensor", "model", "health", "why",
+          "gyro x", "y", "z", "accel x", "y", "z");
+  appendf(out, "  %-8s %-8s %-10s %-12s %32s   %32s\n", "", "", "", "", "deg/s", "m/s^2");
   for (int i = 0; i < n; ++i) {
     const bool configured = v.status && i < static_cast<int>(v.status->sensors.size());
-    appendf(out, "  %-8d %-8s %-7s", i, configured ? v.status->sensors[i].model.c_str() : "?",
-            (w.used >> i & 1u) ? "in use" : "unused");
+    // The health model's state when the daemon reports it (protocol 1.3),
+    // else only whether the stream used the sensor.
+    const codec::SensorStatus* st = configured ? &v.status->sensors[i] : nullptr;
+    const bool health = st && st->health_known;
+    appendf(out, "  %-8d %-8s %-10s %-12s", i, st ? st->model.c_str() : "?",
+            health ? st->health.c_str() : (w.used >> i & 1u) ? "in-use" : "unused",
+            health && st->reason != "none" ? st->reason.c_str() : "-");
     for (int c = 0; c < kChannels; ++c) {
       if (c == kAxes) out += "  ";
       const auto k = w.residual_n[i][c];

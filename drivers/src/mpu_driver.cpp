@@ -171,13 +171,14 @@ void MpuDriver::accept_sample(std::span<const std::uint8_t, 14> bytes, const Tra
   if (!count(t) || !running()) return;
   // A live sensor's noise makes two equal 14-byte bursts in a row rare; a
   // run of them means the part stopped sampling (asleep after a reset, or hung).
-  if (std::equal(bytes.begin(), bytes.end(), previous_.begin())) {
-    if (++repeats_ == kStuckRepeats) {
+  const int frozen = settings_.frozen_samples;
+  if (frozen > 0 && std::equal(bytes.begin(), bytes.end(), previous_.begin())) {
+    // The first burst of a run is sample 1: the n-th identical one resets.
+    if (++repeats_ + 1 >= frozen) {
       ++counters_.stuck;
       reinitialise();
       return;
     }
-    if (repeats_ > kStuckRepeats) return;
   } else {
     repeats_ = 0;
     std::copy(bytes.begin(), bytes.end(), previous_.begin());

@@ -71,6 +71,18 @@ const char* health_reason_name(HealthReason r) {
   return "unknown";
 }
 
+std::array<NamedCounter, kHealthCounters> health_counter_list(const HealthCounters& c) {
+  return {{{"missing", c.missing},
+           {"saturated", c.saturated},
+           {"stuck", c.stuck},
+           {"inconsistent", c.inconsistent},
+           {"outlier", c.outlier},
+           {"recovering", c.recovering},
+           {"suspected", c.suspected},
+           {"excluded", c.excluded},
+           {"recovered", c.recovered}}};
+}
+
 const char* SensorHealthModel::config_error(const SensorHealthConfig& c) {
   if (!finite_non_negative(c.gyro_full_scale) || !finite_non_negative(c.accel_full_scale))
     return "full scale must be finite and >= 0";

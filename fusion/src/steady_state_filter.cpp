@@ -26,12 +26,18 @@ double steady_state_gain(double q_continuous, double r_t, double fs, Discretizat
   return -std::expm1(-kc * ts);  // 1 - exp(-Kc Ts) without cancellation
 }
 
+const char* bandwidth_error(double hz, double fs) {
+  if (!std::isfinite(hz)) return "must be a finite number of Hz";
+  if (!(hz >= kMinBandwidthHz)) return "must be at least 1e-6 Hz";
+  if (!(hz < fs / 2)) return "must be below half the sample rate";
+  return nullptr;
+}
+
 bool SteadyStateFilter::configure(FilterTuning tuning, Discretization d, double fs) {
   if (!(fs > 0) || !std::isfinite(fs)) return false;
-  if (tuning.by != FilterTuning::By::None) {
-    if (!(tuning.value > 0) || !std::isfinite(tuning.value)) return false;
-    if (tuning.by == FilterTuning::By::Bandwidth && tuning.value >= fs / 2) return false;
-  }
+  if (tuning.by == FilterTuning::By::Bandwidth && bandwidth_error(tuning.value, fs)) return false;
+  if (tuning.by == FilterTuning::By::ProcessNoise && (!(tuning.value > 0) || !std::isfinite(tuning.value)))
+    return false;
   tuning_ = tuning;
   disc_ = d;
   fs_ = fs;

@@ -158,17 +158,39 @@ TEST(MpuDriver, SilentResetOfASleepyPartIsFoundToo) {
   EXPECT_TRUE(rig.driver.running());
 }
 
-TEST(MpuDriver, StuckDataIsCountedAndReinitialised) {
-  Rig rig(MpuModel::mpu6050);
+TEST(MpuDriver, AWholeFrozenSampleResetsThePartOnItsFrozenSamplesthRepeat) {
+  for (std::uint16_t frozen : {2, 4, 7}) {
+    MpuSettings st;
+    st.frozen_samples = frozen;
+    Rig rig(MpuModel::mpu6050, st);
+    bring_up(rig.driver);
+    MpuSample s;
+    ASSERT_TRUE(rig.driver.read(s));  // the first sample of the run to come
+    rig.mpu.faults().stuck_data = true;
+    int valid = 0, reads = 0;
+    while (rig.driver.running() && reads < 100) {
+      valid += rig.driver.read(s);
+      ++reads;
+    }
+    // frozen samples in a row, the first included: the last one resets.
+    EXPECT_EQ(reads, frozen - 1) << frozen;
+    EXPECT_EQ(valid, frozen - 2) << frozen;
+    EXPECT_EQ(rig.driver.counters().stuck, 1U);
+    EXPECT_EQ(rig.driver.counters().reset, 1U);
+  }
+}
+
+TEST(MpuDriver, FrozenSamplesZeroLeavesFrozenDataToTheFusion) {
+  MpuSettings st;
+  st.frozen_samples = 0;
+  Rig rig(MpuModel::mpu6050, st);
   bring_up(rig.driver);
   MpuSample s;
   ASSERT_TRUE(rig.driver.read(s));
   rig.mpu.faults().stuck_data = true;
-  int valid = 0;
-  for (int i = 0; i < MpuDriver::kStuckRepeats && rig.driver.running(); ++i) valid += rig.driver.read(s);
-  EXPECT_EQ(valid, MpuDriver::kStuckRepeats - 1);
-  EXPECT_EQ(rig.driver.counters().stuck, 1U);
-  EXPECT_FALSE(rig.driver.running());
+  for (int i = 0; i < 50; ++i) ASSERT_TRUE(rig.driver.read(s)) << i;
+  EXPECT_TRUE(rig.driver.running());
+  EXPECT_EQ(rig.driver.counters().stuck, 0U);
 }
 
 TEST(MpuDriver, BusyBusGivesInvalidSamplesAndBadTransfers) {

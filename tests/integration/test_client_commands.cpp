@@ -398,6 +398,41 @@ TEST(ClientCommands, SetChangesTheFilterAndStatusShowsIt) {
   EXPECT_EQ(json::parse(run(d, {"status", "--json", "--socket", sock}).out)["gyro_bandwidth"], 5.0);
 }
 
+// One rule (fusion::bandwidth_error) for every way in: a bandwidth so small
+// that the gain underflows would freeze the output, and is refused alike.
+TEST(ClientCommands, OneBandwidthRuleForSetTheMirrorTheConfigAndFuse) {
+  TempDir d;
+  auto daemon = start_daemon(d);
+  const std::string sock = daemon->socket_path();
+  const std::string rule = "must be at least 1e-6 Hz";
+  const Result set = run(d, {"set", "gyro-bandwidth", "1e-300", "--socket", sock});
+  EXPECT_EQ(set.status, 64);
+  EXPECT_NE(set.err.find("gyro_bandwidth: " + rule), std::string::npos) << set.err;
+  const Result high = run(d, {"set", "accel-bandwidth", "100", "--socket", sock});
+  EXPECT_NE(high.err.find("accel_bandwidth: must be below half the sample rate"), std::string::npos) << high.err;
+
+  const std::string f = daemon->mirror_path() + "/iio:device0/in_anglvel_filter_low_pass_3db_frequency";
+  imufuse::test::write_file(f, "1e-300\n");
+  bool reverted = false;
+  for (int i = 0; i < 300 && !reverted; ++i) {
+    std::this_thread::sleep_for(10ms);
+    reverted = daemon->log().find("rejected '1e-300': " + rule) != std::string::npos;
+  }
+  EXPECT_TRUE(reverted) << daemon->log();
+  EXPECT_EQ(json::parse(run(d, {"status", "--json", "--socket", sock}).out)["gyro_bandwidth"], 10.0);
+
+  const std::string conf = config_file(d, "[fusion]\ngyro_bandwidth = 1e-300\n");
+  DaemonProcess check(IMUFUSED_BIN, {"--config", conf, "--check-config"}, d.dir().string(), {}, false, false);
+  EXPECT_EQ(check.wait(10s), 78);
+  EXPECT_NE(check.log().find("fusion.gyro_bandwidth: " + rule), std::string::npos) << check.log();
+
+  ASSERT_EQ(run(d, {"simulate", "-o", d.path("raw.csv"), "--seconds", "1"}).status, 0);
+  const Result fuse = run(d, {"fuse", "-i", d.path("raw.csv"), "-o", d.path("f.csv"), "--rate", "200",
+                              "--gyro-bandwidth", "1e-300"});
+  EXPECT_EQ(fuse.status, 64) << fuse.err;
+  EXPECT_NE(fuse.err.find("--gyro-bandwidth " + rule), std::string::npos) << fuse.err;
+}
+
 TEST(ClientCommands, SetFromAnUnprivilegedUidIsRefused) {
   if (::geteuid() != 0) GTEST_SKIP() << "needs root to run the client under another uid";
   if (::access("/usr/bin/setpriv", X_OK) != 0) GTEST_SKIP() << "no setpriv";
@@ -516,7 +551,7 @@ TEST(ClientCommands, TopShowsRatesSensorsFusedValuesAndResiduals) {
     row >> index >> model >> state1 >> state2;
     if (model != "mpu9150") continue;
     ++sensor_rows;
-    EXPECT_EQ(state1 + " " + state2, "in use");
+    EXPECT_EQ(state1 + " " + state2, "ok -") << "health and why";
     double residual = 0;
     int n = 0;
     while (row >> residual) {

@@ -20,6 +20,10 @@ cleanup() {
 trap cleanup EXIT
 fail=0
 bad() { echo "FAIL: $*"; fail=1; }
+# Run as root (CI), the daemon would become the user `imufuse` or refuse
+# without one (issue 12); these runs are of the configuration, as root.
+as_root=()
+[ "$(id -u)" -eq 0 ] && as_root=(--allow-root)
 
 check() {  # check NAME FILE: --check-config must accept FILE
   local out
@@ -56,6 +60,13 @@ done
 awk '/^# Worked example:/ { stop = 1 }
      !stop && /^# [a-z_]+ = / && !/_process_noise = / { sub(/^# /, "") } { print }' \
   "$conf" > "$tmp/optional.conf"
+# socket.group must name a group of this machine (check_on_host); the package
+# creates the one the file names, a build machine may not have it.
+group=$(sed -n 's/^group = "\(.*\)"$/\1/p' "$tmp/optional.conf")
+if [ -n "$group" ] && ! getent group "$group" >/dev/null; then
+  sed -i "s/^group = \"$group\"\$/group = \"$(id -gn)\"/" "$tmp/optional.conf"
+  echo "ok  (no group '$group' here: the commented-out socket.group is checked as '$(id -gn)')"
+fi
 check "the commented-out keys" "$tmp/optional.conf"
 awk '/^# Worked example:/ { stop = 1 }
      !stop && /^# [a-z]+_process_noise = / { sub(/^# /, "") }
@@ -79,7 +90,7 @@ echo "ok  all $n keys of the parser are in etc/imufused.conf and imufused.conf(5
 # No GPIO chip: one line naming the key, exit 78.
 no_chip() {  # no_chip NAME FILE
   local out status=0
-  out=$(timeout 20 "$imufused" --config "$2" --socket "$tmp/s" --mirror "$tmp/iio" 2>&1 >/dev/null) || status=$?
+  out=$(timeout 20 "$imufused" --config "$2" --socket "$tmp/s" --mirror "$tmp/iio" "${as_root[@]}" 2>&1 >/dev/null) || status=$?
   if [ "$status" -ne 78 ]; then
     bad "$1: exit $status, not 78: $out"
   elif [ "$(printf '%s\n' "$out" | wc -l)" -ne 1 ]; then
@@ -98,7 +109,7 @@ fi
 
 # The sim example runs.
 if [ -f "$tmp/sim.conf" ]; then
-  "$imufused" --config "$tmp/sim.conf" --socket "$tmp/sim.sock" --mirror "$tmp/iio" 2>"$tmp/sim.log" &
+  "$imufused" --config "$tmp/sim.conf" --socket "$tmp/sim.sock" --mirror "$tmp/iio" "${as_root[@]}" 2>"$tmp/sim.log" &
   daemon_pid=$!
   for _ in $(seq 100); do [ -S "$tmp/sim.sock" ] && break; sleep 0.1; done
   if out=$(timeout 10 "$imufuse" status --socket "$tmp/sim.sock" 2>&1) && grep -q 'backend *sim' <<<"$out"; then

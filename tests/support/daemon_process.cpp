@@ -8,7 +8,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -31,11 +33,19 @@ bool try_connect(const std::string& path) {
 }  // namespace
 
 DaemonProcess::DaemonProcess(const std::string& binary, std::vector<std::string> args, const std::string& dir,
-                             std::map<std::string, std::string> env, bool add_paths, bool wait_for_socket)
+                             std::map<std::string, std::string> env, bool add_paths, bool wait_for_socket,
+                             bool allow_root)
     : socket_(dir + "/imufused.sock"), mirror_(dir + "/iio"), log_path_(dir + "/imufused.log") {
   if (add_paths) {
     args.insert(args.end(), {"--socket", socket_, "--mirror", mirror_});
   }
+  // As root without it, imufused would become the user `imufuse`, or refuse
+  // where there is none (issue 12). Also through a launcher (taskset,
+  // systemd-socket-activate): the options at the end are imufused's.
+  const auto is_imufused = [](const std::string& a) { return std::filesystem::path(a).filename() == "imufused"; };
+  if (allow_root && ::geteuid() == 0 && (is_imufused(binary) || std::any_of(args.begin(), args.end(), is_imufused)) &&
+      std::find(args.begin(), args.end(), "--allow-root") == args.end())
+    args.push_back("--allow-root");
   std::vector<std::string> argv_s{binary};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   pid_ = ::fork();

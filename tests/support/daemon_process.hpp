@@ -17,9 +17,13 @@ class DaemonProcess {
  public:
   // Starts `binary` with `args` (the socket and mirror options are added
   // unless `add_paths` is false) and `env` added to the environment, then
-  // waits until the socket accepts. Throws on failure.
+  // waits until the socket accepts. Throws on failure. Run as root (CI),
+  // imufused gets --allow-root too, as the tests' daemon stays root, unless
+  // `allow_root` is false (the tests of the drop itself); also when started
+  // through a launcher named in `binary` (taskset, systemd-socket-activate).
   DaemonProcess(const std::string& binary, std::vector<std::string> args, const std::string& dir,
-                std::map<std::string, std::string> env = {}, bool add_paths = true, bool wait_for_socket = true);
+                std::map<std::string, std::string> env = {}, bool add_paths = true, bool wait_for_socket = true,
+                bool allow_root = true);
   ~DaemonProcess();
 
   const std::string& socket_path() const { return socket_; }

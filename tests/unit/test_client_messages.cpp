@@ -35,7 +35,14 @@ TEST(ClientStatus, ReadsBackWhatTheDaemonEncodes) {
   r.recent_jitter = {9998, 2000, 30000, 95000, 9.25};
   r.recent_latency = {9990, 41000, 120000, 260000, 9.0};
   r.backend = "sim";
-  r.sensors.push_back({0, "mpu9150", true, {{"nack", 2}}});
+  codec::SensorStatus s0;
+  s0.model = "mpu9150";
+  s0.in_use = true;
+  s0.counters = {{"nack", 2}};
+  s0.health = "excluded";
+  s0.reason = "inconsistent";
+  s0.health_counters = {{"excluded", 1}, {"missing", 0}};
+  r.sensors.push_back(s0);
   std::string line;
   codec::encode_status(r, line);
   line.pop_back();  // the newline
@@ -57,6 +64,23 @@ TEST(ClientStatus, ReadsBackWhatTheDaemonEncodes) {
   EXPECT_EQ(back.recent_latency.max_ns, 260000);
   ASSERT_EQ(back.sensors.size(), 1u);
   EXPECT_EQ(back.sensors[0].counters.at("nack"), 2u);
+  EXPECT_TRUE(back.sensors[0].health_known);
+  EXPECT_EQ(back.sensors[0].health, "excluded");
+  EXPECT_EQ(back.sensors[0].reason, "inconsistent");
+  EXPECT_EQ(back.sensors[0].health_counters, s0.health_counters);
+}
+
+TEST(ClientStatus, AProtocol12DaemonReportsNoHealth) {
+  std::string line = status_line("");
+  const std::string empty = R"("sensors":[])";
+  line.replace(line.find(empty), empty.size(),
+               R"("sensors":[{"index":0,"model":"mpu9150","in_use":true,"counters":{"nack":0}}])");
+  codec::StatusReport r;
+  std::string err;
+  ASSERT_TRUE(tools::parse_status(line, r, err)) << err;
+  ASSERT_EQ(r.sensors.size(), 1u);
+  EXPECT_FALSE(r.sensors[0].health_known);
+  EXPECT_TRUE(r.sensors[0].health_counters.empty());
 }
 
 TEST(ClientStatus, AProtocol11DaemonHasLatencyButNoRecentFigures) {

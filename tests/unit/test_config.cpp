@@ -5,6 +5,7 @@
 #include "daemon_config.hpp"
 
 using namespace imufuse::config;
+namespace fusion = imufuse::fusion;
 
 namespace {
 
@@ -157,4 +158,112 @@ TEST(Config, StretchTimeoutIsSecondsWithinItsRange) {
   EXPECT_EQ(error_of(gpio + "stretch_timeout = 0\n").rfind("test.conf:4:19: acquisition.gpio.stretch_timeout:", 0), 0u)
       << error_of(gpio + "stretch_timeout = 0\n");
   EXPECT_NE(error_of(gpio + "stretch_timeout = 11\n"), "");
+}
+
+TEST(Config, HealthThresholdsReachThePipeline) {
+  const DaemonConfig c = parse_config(
+      "[fusion]\nmissing_samples = 2\nsaturated_samples = 3\nstuck_samples = 40\ninconsistency_sigma = 9\n"
+      "suspect_samples = 4\nrecover_samples = 50\noutlier_sigma = 12\noffset_tau = 10\nscale_tolerance = 0.1\n"
+      "adaptive_noise = false\nadaptive_tau = 5\n",
+      "t.conf");
+  const fusion::PipelineConfig p = to_pipeline_config(c);
+  EXPECT_EQ(p.gate.missing_samples, 2);
+  EXPECT_EQ(p.gate.saturated_samples, 3);
+  EXPECT_EQ(p.gate.stuck_samples, 40);
+  EXPECT_DOUBLE_EQ(p.gate.inconsistency_sigma, 9);
+  EXPECT_EQ(p.gate.suspect_samples, 4);
+  EXPECT_EQ(p.gate.recover_samples, 50);
+  EXPECT_DOUBLE_EQ(p.gate.outlier_sigma, 12);
+  EXPECT_DOUBLE_EQ(p.gate.offset_tau_s, 10);
+  EXPECT_DOUBLE_EQ(p.gate.scale_tolerance, 0.1);
+  EXPECT_FALSE(p.gate.adaptive_noise);
+  EXPECT_DOUBLE_EQ(p.gate.adaptive_tau_s, 5);
+  // The rails come from the sensors' ranges, not from the [fusion] table.
+  EXPECT_NEAR(p.gate.gyro_full_scale, 2000 * 3.14159265358979 / 180, 1e-9);
+  EXPECT_NEAR(p.gate.accel_full_scale, 4 * 9.80665, 1e-9);
+  // Every default is one the model accepts.
+  EXPECT_EQ(fusion::SensorHealthModel::config_error(to_pipeline_config(parse_config("", "t.conf")).gate), nullptr);
+}
+
+TEST(Config, HealthThresholdsOutOfRangeNameTheirKey) {
+  for (const char* bad : {"missing_samples = 0", "saturated_samples = 0", "stuck_samples = -1",
+                          "inconsistency_sigma = -1", "suspect_samples = 0", "recover_samples = -1",
+                          "offset_tau = 0", "scale_tolerance = 1.5", "adaptive_tau = 0", "adaptive_noise = 1"}) {
+    const std::string key = std::string(bad).substr(0, std::string(bad).find(' '));
+    const std::string err = error_of(std::string("[fusion]\n") + bad + "\n");
+    EXPECT_EQ(err.rfind("test.conf:2:", 0), 0u) << bad << ": " << err;
+    EXPECT_NE(err.find("fusion." + key + ":"), std::string::npos) << bad << ": " << err;
+  }
+}
+
+TEST(Config, FrozenSamplesIsZeroOrARun) {
+  EXPECT_EQ(parse_config("", "t.conf").frozen_samples, 4) << "the default";
+  EXPECT_EQ(parse_config("[acquisition]\nfrozen_samples = 0\n", "t.conf").frozen_samples, 0);
+  EXPECT_EQ(parse_config("[acquisition]\nfrozen_samples = 10\n", "t.conf").frozen_samples, 10);
+  EXPECT_NE(error_of("[acquisition]\nfrozen_samples = 1\n").find("acquisition.frozen_samples: must be 0 (off) or 2..1000"),
+            std::string::npos);
+  EXPECT_NE(error_of("[acquisition]\nfrozen_samples = 1001\n"), "");
+}
+
+TEST(Config, SimFaultsUseTheSimulateSyntax) {
+  const DaemonConfig c = parse_config(
+      "[acquisition.sim]\nfaults = [\"1:dead@2\", \"2:step:0.05:gyro_y@3\", \"3:ramp:0.1@4\", \"0:noise:3.4@5\"]\n",
+      "t.conf");
+  ASSERT_EQ(c.sim.faults.size(), 4u);
+  EXPECT_EQ(c.sim.faults[0].sensor, 1);
+  EXPECT_EQ(c.sim.faults[0].kind, fusion::Fault::Kind::Dead);
+  EXPECT_DOUBLE_EQ(c.sim.faults[0].t_s, 2);
+  EXPECT_EQ(c.sim.faults[1].kind, fusion::Fault::Kind::Step);
+  EXPECT_EQ(c.sim.faults[1].channel, 1);
+  EXPECT_DOUBLE_EQ(c.sim.faults[1].value, 0.05);
+  EXPECT_EQ(c.sim.faults[2].kind, fusion::Fault::Kind::Ramp);
+  EXPECT_EQ(c.sim.faults[2].channel, -1);
+  EXPECT_EQ(c.sim.faults[3].kind, fusion::Fault::Kind::Noise);
+  EXPECT_DOUBLE_EQ(c.sim.faults[3].value, 3.4);
+  EXPECT_NE(error_of("[acquisition]\nbackend = \"i2cdev\"\n[acquisition.i2cdev]\nbuses = [\"/dev/i2c-1\"]\n"
+                     "[acquisition.sim]\nfaults = [\"0:dead@1\"]\n[[sensor]]\nbus = 0\n"
+                     "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n")
+                .find("test.conf:6:11: acquisition.sim.faults: only the sim and sim-wire backends simulate faults"),
+            std::string::npos);
+}
+
+TEST(Config, AnEmptyOrTooLongPathIsRefusedWhereItStands) {
+  EXPECT_EQ(error_of("[socket]\npath = \"\"\n"), "test.conf:2:8: socket.path: must name a file (it is empty)");
+  EXPECT_EQ(error_of("[socket]\npath = \"/" + std::string(107, 'a') + "\"\n"),
+            "test.conf:2:8: socket.path: longer than the 107 bytes a Unix socket path may have");
+  EXPECT_EQ(parse_config("[socket]\npath = \"/" + std::string(106, 'a') + "\"\n", "t.conf").socket.path.size(), 107u);
+  EXPECT_EQ(error_of("[mirror]\npath = \"\"\n"), "test.conf:2:8: mirror.path: must name a directory (it is empty)");
+}
+
+TEST(Config, ASensorOnABusTheBackendLacksIsRefusedAtItsBusKey) {
+  const std::string noise = "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n";
+  const std::string gpio = "[acquisition]\nbackend = \"gpio\"\n[acquisition.gpio]\nscl = [1]\nsda = [2, 3, 4, 5]\n";
+  EXPECT_EQ(error_of(gpio + "[[sensor]]\nbus = 9\n" + noise),
+            "test.conf:7:7: sensor[0].bus: 9, but acquisition.gpio.sda has 4 lines (buses 0..3)");
+  EXPECT_EQ(error_of(gpio + "[[sensor]]\nbus = 3\n" + noise + "[[sensor]]\nbus = 3\n" + noise),
+            "test.conf:11:7: sensor[1].bus: 3 with address 0x68 is also sensor[0]'s");
+  EXPECT_NO_THROW(parse_config(gpio + "[[sensor]]\nbus = 3\n" + noise + "[[sensor]]\nbus = 3\naddress = 0x69\n" + noise,
+                               "t.conf"));
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"gpio\"\n[[sensor]]\nbus = 0\n" + noise),
+            "test.conf:4:7: sensor[0].bus: 0, but acquisition.gpio.sda has 0 lines: give one per bus");
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"i2cdev\"\n[acquisition.i2cdev]\nbuses = [\"/dev/i2c-1\"]\n"
+                     "[[sensor]]\nbus = 1\n" + noise),
+            "test.conf:6:7: sensor[0].bus: 1, but acquisition.i2cdev.buses lists 1 (buses 0..0)");
+}
+
+TEST(Config, TheHostCheckRefusesAMissingSocketGroupAndWarnsOfAMissingAdminGroup) {
+  const DaemonConfig missing =
+      parse_config("[socket]\ngroup = \"imufuse-no-such-group\"\nadmin_group = \"root\"\n", "t.conf");
+  try {
+    check_on_host(missing);
+    ADD_FAILURE() << "accepted a socket.group that does not exist";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("t.conf:2:9: socket.group: no group 'imufuse-no-such-group'", 0), 0u)
+        << e.what();
+  }
+  const DaemonConfig admin = parse_config("[socket]\ngroup = \"root\"\nadmin_group = \"imufuse-no-such-group\"\n", "t.conf");
+  const std::vector<std::string> w = check_on_host(admin);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0], "t.conf:3:15: socket.admin_group: no group 'imufuse-no-such-group' on this system: only root may use `set`");
+  EXPECT_TRUE(check_on_host(parse_config("[socket]\ngroup = \"root\"\nadmin_group = \"root\"\n", "t.conf")).empty());
 }

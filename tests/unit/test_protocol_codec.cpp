@@ -216,12 +216,21 @@ TEST(ProtocolCommand, WrongTypeOrOutOfRange) {
   expect_error(R"({"cmd":"watch","decimate":"2"})", K::BadField, "decimate");
   expect_error(R"({"cmd":"watch","decimate":100001})", K::BadField, "decimate");
   expect_error(R"({"cmd":"watch","raw":1})", K::BadField, "\"raw\" must be true or false");
-  expect_error(R"({"cmd":"set","gyro_bandwidth":0})", K::BadField, "gyro_bandwidth");
-  expect_error(R"({"cmd":"set","gyro_bandwidth":-1})", K::BadField, "positive");
+  expect_error(R"({"cmd":"set","gyro_bandwidth":null})", K::BadField, "gyro_bandwidth");
   expect_error(R"({"cmd":"set","accel_bandwidth":"5"})", K::BadField, "accel_bandwidth");
   expect_error(R"({"cmd":"set","accel_bandwidth":true})", K::BadField, "accel_bandwidth");
   expect_error(R"({"cmd":"set","decimate":0})", K::BadField, "set: \"decimate\"");
   expect_error(R"({"cmd":"set"})", K::BadField, "nothing to set");
+}
+
+TEST(ProtocolCommand, ABandwidthIsANumberTheDaemonJudges) {
+  // The range is fusion::bandwidth_error()'s, at the daemon's rate: the codec
+  // passes any finite number on.
+  const Command c = parse_command(R"({"cmd":"set","gyro_bandwidth":-1,"accel_bandwidth":1e-300})");
+  const auto* set = std::get_if<SetCommand>(&c);
+  ASSERT_NE(set, nullptr);
+  EXPECT_EQ(*set->gyro_bandwidth_hz, -1);
+  EXPECT_EQ(*set->accel_bandwidth_hz, 1e-300);
 }
 
 TEST(ProtocolCommand, UnknownFields) {
@@ -314,7 +323,7 @@ TEST(ProtocolJson, ControlMessages) {
   std::string_view line;
   while (s.next(line) == LineSplitter::Status::Line) msgs.push_back(json::parse(line));
   ASSERT_EQ(msgs.size(), 6u);
-  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":2,"release":"0.1.0","rate":200.0,"sensors":4})"));
+  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":3,"release":"0.1.0","rate":200.0,"sensors":4})"));
   EXPECT_EQ(msgs[1]["class"], "ERROR");
   EXPECT_EQ(msgs[1]["message"].get<std::string>().substr(0, 12), "bad \"x\"\nline");
   EXPECT_EQ(msgs[2], json::parse(R"({"class":"DROPPED","count":123})"));
@@ -342,8 +351,18 @@ TEST(ProtocolJson, Status) {
   r.uptime_s = 5242.88;
   r.settings = {15.0, 30.0, 1};
   r.backend = "sim";
-  r.sensors.push_back({0, "mpu9150", true, {{"nack", 0}, {"samples", 1048576}}});
-  r.sensors.push_back({1, "mpu9150", false, {{"nack", 12}}});
+  SensorStatus s0, s1;
+  s0.model = "mpu9150";
+  s0.in_use = true;
+  s0.counters = {{"nack", 0}, {"samples", 1048576}};
+  s0.health_counters = {{"missing", 0}};
+  s1.index = 1;
+  s1.model = "mpu9150";
+  s1.counters = {{"nack", 12}};
+  s1.health = "excluded";
+  s1.reason = "missing";
+  s1.health_counters = {{"missing", 40}};
+  r.sensors = {s0, s1};
   std::string out;
   encode_status(r, out);
   ASSERT_EQ(out.find('\n'), out.size() - 1);
@@ -364,7 +383,9 @@ TEST(ProtocolJson, Status) {
   EXPECT_EQ(j["decimate"], 1);
   EXPECT_EQ(j["backend"], "sim");
   ASSERT_EQ(j["sensors"].size(), 2u);
-  EXPECT_EQ(j["sensors"][0], json::parse(R"({"index":0,"model":"mpu9150","in_use":true,"counters":{"nack":0,"samples":1048576}})"));
+  EXPECT_EQ(j["sensors"][0], json::parse(R"({"index":0,"model":"mpu9150","in_use":true,"counters":{"nack":0,"samples":1048576},)"
+                                         R"("health":{"state":"ok","reason":"none","counters":{"missing":0}}})"));
+  EXPECT_EQ(j["sensors"][1]["health"], json::parse(R"({"state":"excluded","reason":"missing","counters":{"missing":40}})"));
   EXPECT_EQ(j["sensors"][1]["in_use"], false);
   EXPECT_EQ(j["sensors"][1]["counters"]["nack"], 12);
 }

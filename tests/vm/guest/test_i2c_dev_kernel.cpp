@@ -311,7 +311,7 @@ TEST_F(I2cDev, MissingDeviceIsANackOnEveryBusAndTheBusesStayUsable) {
 // write, but the driver never polls it (it waits the datasheet's 100 ms), and
 // the configuration table, written and read back, reads back as written.
 // So bring-up reaches running, as on a part. A memory map's data never
-// changes, though: after kStuckRepeats equal bursts the driver would call
+// changes, though: after frozen_samples equal bursts the driver would call
 // the part stuck and reset it, so this test takes one sample.
 TEST_F(I2cDev, MpuDriverBringsUpOverThePatchedStub) {
   const std::vector<std::string> n = load_patched_stub();

@@ -19,6 +19,11 @@ struct MpuSettings {
   GyroRange gyro_range = GyroRange::dps2000;
   AccelRange accel_range = AccelRange::g4;
   bool magnetometer = false;            // MPU-9150: open the bypass and read the AK8975
+  // Identical 14-byte bursts in a row that mean the part stopped sampling
+  // (asleep after a silent reset, or hung): the driver resets it. A whole
+  // frozen sample is the driver's to see: a live part's noise makes even two
+  // in a row rare. 0 turns it off (then the fusion's stuck_samples applies).
+  std::uint16_t frozen_samples = 4;
 };
 
 struct RegisterSetting {

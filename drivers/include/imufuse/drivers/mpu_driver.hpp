@@ -52,7 +52,6 @@ class MpuDriver {
  public:
   static constexpr std::uint64_t kNever = ~0ULL;
   static constexpr int kMaxAttempts = 3;
-  static constexpr int kStuckRepeats = 4;  // this many repeats of the same 14 bytes is "stuck"
 
   // `hint` picks among the parts that share WHO_AM_I 0x68.
   MpuDriver(RegisterBus& bus, MpuModel hint, const MpuSettings& settings,

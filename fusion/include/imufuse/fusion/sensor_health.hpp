@@ -132,6 +132,15 @@ struct HealthCounters {
   std::uint64_t recovered = 0;     // recovering -> ok
 };
 
+// The counters by name, one list for every place that shows them (status,
+// top, the mirror).
+struct NamedCounter {
+  const char* name;
+  std::uint64_t value;
+};
+inline constexpr std::size_t kHealthCounters = 9;
+std::array<NamedCounter, kHealthCounters> health_counter_list(const HealthCounters& c);
+
 // What is known about one sensor on one channel, after each process().
 struct ChannelHealth {
   HealthState state = HealthState::Ok;

@@ -20,6 +20,15 @@ struct FilterTuning {
   double value = 10.0;  // Hz, or Q in units^2/s^3; ignored for None (pass-through)
 };
 
+// The one rule for a filter bandwidth, wherever it comes from (the config,
+// `imufuse set` and the socket, the mirror, `imufuse fuse`): from
+// kMinBandwidthHz (below it the gain rounds towards zero and the output
+// freezes: 1e-300 Hz would never move again) to below half the sample rate.
+inline constexpr double kMinBandwidthHz = 1e-6;
+// nullptr when `hz` is a bandwidth the filter takes at rate fs, else why, as
+// a phrase to follow the setting's name ("must be ..."), a string literal.
+const char* bandwidth_error(double hz, double fs);
+
 double bandwidth_to_process_noise(double bandwidth_hz, double r_t, double fs);
 double process_noise_to_bandwidth(double q_continuous, double r_t, double fs);
 
