@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
-#include <cmath>
 #include <vector>
 
 #include "quote.hpp"
+#include "text_fields.hpp"
 
 namespace imufuse::codec {
 namespace {
@@ -15,22 +15,6 @@ using fusion::Fault;
 
 constexpr std::array<std::string_view, fusion::kChannels> kChannelNames{"gyro_x",  "gyro_y",  "gyro_z",
                                                                        "accel_x", "accel_y", "accel_z"};
-
-std::vector<std::string_view> split(std::string_view s, char sep) {
-  std::vector<std::string_view> parts;
-  while (true) {
-    const std::size_t p = s.find(sep);
-    parts.push_back(s.substr(0, p));
-    if (p == std::string_view::npos) return parts;
-    s.remove_prefix(p + 1);
-  }
-}
-
-bool parse_number(std::string_view s, double& v) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  return !s.empty() && ec == std::errc() && p == s.data() + s.size() && std::isfinite(v);
-}
 
 bool parse_index(std::string_view s, int& v) {
   const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -44,12 +28,12 @@ std::optional<Fault> parse_fault(std::string_view text, int n_sensors, std::stri
   const std::size_t at = text.rfind('@');
   if (at == std::string_view::npos) return std::nullopt;
   Fault fault;
-  if (!parse_number(text.substr(at + 1), fault.t_s)) return std::nullopt;
+  if (!parse_finite(text.substr(at + 1), fault.t_s)) return std::nullopt;
   if (fault.t_s < 0) {
     *error = "the time must be >= 0";
     return std::nullopt;
   }
-  const std::vector<std::string_view> f = split(text.substr(0, at), ':');
+  const std::vector<std::string_view> f = split_fields(text.substr(0, at), ':');
   if (f.size() < 2 || !parse_index(f[0], fault.sensor)) return std::nullopt;
   if (fault.sensor < 0 || fault.sensor >= n_sensors) {
     *error = "sensor index " + quote(f[0]) + " is not in 0.." + std::to_string(n_sensors - 1);
@@ -62,7 +46,7 @@ std::optional<Fault> parse_fault(std::string_view text, int n_sensors, std::stri
     return fault;
   }
   if (kind != "bias" && kind != "step" && kind != "ramp" && kind != "noise") return std::nullopt;
-  if (f.size() < 3 || f.size() > 4 || !parse_number(f[2], fault.value)) return std::nullopt;
+  if (f.size() < 3 || f.size() > 4 || !parse_finite(f[2], fault.value)) return std::nullopt;
   if (f.size() == 4) {
     const auto it = std::find(kChannelNames.begin(), kChannelNames.end(), f[3]);
     if (it == kChannelNames.end()) {

@@ -120,6 +120,11 @@ std::size_t DriverSource::Impl::open_i2cdev() {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string key = "acquisition.i2cdev.buses[" + std::to_string(i) + "]: ";
     const std::string& path = list[i];
+    DeviceClaim claim;
+    if (claim.acquire(path) == EWOULDBLOCK)
+      fail(key + path + " is in use by another imufused (or another program holding a lock on it); "
+                 "two on one adapter would interleave their transfers");
+    adapter_claims.push_back(std::move(claim));
     auto a = std::make_unique<drv::I2cDevBus>();
     if (const int rc = a->open(path); rc < 0) {
       const int err = -rc;

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "device_claim.hpp"
 #include "driver_source.hpp"
 #include "imufuse/drivers/bitbang_bus.hpp"
 #include "imufuse/drivers/bus_lane.hpp"
@@ -88,6 +89,7 @@ struct DriverSource::Impl {
   // destroyed after them.
   std::unique_ptr<drivers::GpiodLinePort> gpio_port;
   std::unique_ptr<drivers::BitBangBus<drivers::GpiodLinePort>> gpio_bus;
+  std::vector<DeviceClaim> adapter_claims;  // one per adapter, held while we run
   std::vector<std::unique_ptr<drivers::I2cDevBus>> adapters;
   std::unique_ptr<drivers::I2cDevParallelBus> i2c_bus;
   std::vector<std::unique_ptr<drivers::sim::SimMpu>> sim_mpus;  // per sensor

@@ -27,6 +27,7 @@
 #include "quote.hpp"
 #include "raw_layout.hpp"
 #include "stream_output.hpp"
+#include "text_fields.hpp"
 
 namespace imufuse::tools {
 namespace {
@@ -67,22 +68,8 @@ constexpr double kMaxOutputBytes = 10.0 * (1ull << 30);
 // Rows simulated to measure the size of one.
 constexpr std::uint64_t kEstimateRows = 100;
 
-std::vector<std::string_view> split(std::string_view s, char sep) {
-  std::vector<std::string_view> parts;
-  while (true) {
-    const std::size_t p = s.find(sep);
-    parts.push_back(s.substr(0, p));
-    if (p == std::string_view::npos) return parts;
-    s.remove_prefix(p + 1);
-  }
-}
-
-// The whole of `s` must be one finite number.
-bool parse_number(std::string_view s, double& v) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  return !s.empty() && ec == std::errc() && p == s.data() + s.size() && std::isfinite(v);
-}
+using codec::parse_finite;
+using codec::split_fields;
 
 template <typename Int>
 bool parse_integer(std::string_view s, Int& v) {
@@ -91,7 +78,7 @@ bool parse_integer(std::string_view s, Int& v) {
 }
 
 std::optional<MotionProfile> parse_profile(const std::string& text, std::string* err) {
-  const std::vector<std::string_view> f = split(text, ':');
+  const std::vector<std::string_view> f = split_fields(text, ':');
   MotionProfile p;
   *err = "bad --profile " + quote(text) +
          ": expected static, constant:DEG_S[:x|y|z] or oscillate:AMP_DEG_S:PERIOD_S[:sine|square]";
@@ -103,13 +90,13 @@ std::optional<MotionProfile> parse_profile(const std::string& text, std::string*
   if (f[0] == "static" && f.size() == 1) return p;
   if (f[0] == "constant" && (f.size() == 2 || f.size() == 3)) {
     p.kind = MotionProfile::Kind::Constant;
-    if (!parse_number(f[1], p.rate) || (f.size() == 3 && !axis(f[2]))) return std::nullopt;
+    if (!parse_finite(f[1], p.rate) || (f.size() == 3 && !axis(f[2]))) return std::nullopt;
     p.rate *= kDeg;
     return p;
   }
   if (f[0] == "oscillate" && (f.size() == 3 || f.size() == 4)) {
     p.kind = MotionProfile::Kind::Oscillate;
-    if (!parse_number(f[1], p.amplitude) || !parse_number(f[2], p.period_s)) return std::nullopt;
+    if (!parse_finite(f[1], p.amplitude) || !parse_finite(f[2], p.period_s)) return std::nullopt;
     p.amplitude *= kDeg;
     if (!(p.period_s > 0)) {
       *err = "bad --profile " + quote(text) + ": the period must be > 0";

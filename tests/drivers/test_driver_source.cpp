@@ -5,6 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -396,6 +400,28 @@ TEST(DriverSource, ConfigErrorsNameTheKey) {
     // /dev/null opens but answers no I2C_FUNCS: the adapter is named.
     const std::string e = start_error(src);
     EXPECT_EQ(e, "acquisition.i2cdev.buses[0]: /dev/null is not an I2C adapter (I2C_FUNCS: Inappropriate ioctl for device)");
+  }
+  {
+    // An adapter another process holds (flock, as a second imufused would):
+    // refused before a transfer, so the two never interleave. A plain file
+    // stands in for the node: the claim comes before the I2C_FUNCS check.
+    const std::string path = ::testing::TempDir() + "imufuse-claimed-adapter-" + std::to_string(::getpid());
+    const int holder = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    ASSERT_GE(holder, 0);
+    ASSERT_EQ(::flock(holder, LOCK_EX | LOCK_NB), 0);
+    auto cfg = wire_config(1);
+    cfg.backend = config::Backend::I2cDev;
+    cfg.i2c_buses = {path};
+    {
+      DriverSource src(cfg);
+      EXPECT_EQ(start_error(src), "acquisition.i2cdev.buses[0]: " + path +
+                                      " is in use by another imufused (or another program holding a lock on it); "
+                                      "two on one adapter would interleave their transfers");
+    }
+    ::close(holder);
+    DriverSource src(cfg);
+    EXPECT_NE(start_error(src).find("is not an I2C adapter"), std::string::npos) << "free again: the open goes on";
+    ::unlink(path.c_str());
   }
   {
     auto cfg = wire_config(4);

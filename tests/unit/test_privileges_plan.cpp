@@ -2,7 +2,9 @@
 // the parsing and privileges_plan(); the drop itself is in
 // tests/integration/test_privileges.cpp.
 #include <gtest/gtest.h>
+
 #include <pwd.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "daemon_config.hpp"
@@ -49,11 +51,27 @@ TEST(DaemonUserConfig, ErrorsNameTheKey) {
 }
 
 TEST(PrivilegesPlan, NotRootDoesNothingWhateverTheConfigSays) {
-  if (::geteuid() == 0) GTEST_SKIP() << "runs as root: the root cases are the other tests";
-  imufuse::config::DaemonConfig c;
-  c.daemon.user = "imufuse-test-no-such-user";
-  EXPECT_EQ(privileges_plan(c, false).kind, PrivilegePlan::Kind::NotRoot);
-  EXPECT_EQ(privileges_plan(c, true).kind, PrivilegePlan::Kind::NotRoot);
+  auto not_root_ignores_the_config = [] {
+    imufuse::config::DaemonConfig c;
+    c.daemon.user = "imufuse-test-no-such-user";
+    return privileges_plan(c, false).kind == PrivilegePlan::Kind::NotRoot &&
+           privileges_plan(c, true).kind == PrivilegePlan::Kind::NotRoot;
+  };
+  if (::geteuid() != 0) {
+    EXPECT_TRUE(not_root_ignores_the_config());
+    return;
+  }
+  // As root (CI), ask the question in a child that has become nobody.
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const bool dropped = ::setresgid(65534, 65534, 65534) == 0 && ::setresuid(65534, 65534, 65534) == 0;
+    ::_exit(!dropped ? 2 : not_root_ignores_the_config() ? 0 : 1);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "1: a plan other than NotRoot; 2: could not become nobody";
 }
 
 TEST(PrivilegesPlan, RootDropsToTheUserRefusesWithoutOneOrStaysWhenAllowed) {
