@@ -23,19 +23,20 @@ using namespace std::chrono_literals;
 
 namespace {
 
-// 200 Hz, so sample k is at simulated time k / 200 s. Sensor 1 dies at 1 s;
-// sensor 2's gyro x steps by 0.05 rad/s (about 20 of its sigmas) at 4 s,
-// after the health model's 2 s of learning. How fast steps of 3 and 5 sigmas
+// 200 Hz, so sample k is at simulated time k / 200 s. Sensor 1 dies at 3 s
+// (time for a slow, sanitized start to connect first); sensor 2's gyro x
+// steps by 0.05 rad/s (about 20 of its sigmas) at 6 s, well after the health
+// model's 2 s of learning. How fast steps of 3 and 5 sigmas
 // are caught is measured on the same pipeline by report_health.
 constexpr const char* kConfig = R"([acquisition]
 backend = "sim"
 rate = 200
 [acquisition.sim]
-faults = ["1:dead@1", "2:step:0.05:gyro_x@4"]
+faults = ["1:dead@3", "2:step:0.05:gyro_x@6"]
 [realtime]
 priority = 0
 )";
-constexpr std::uint64_t kDeadAt = 200, kStepAt = 800, kEnd = 1300;
+constexpr std::uint64_t kDeadAt = 600, kStepAt = 1200, kEnd = 1700;
 
 std::string slurp(const std::string& path) { return imufuse::test::read_file(path); }
 
