@@ -98,7 +98,9 @@ TEST(FlowControl, AClientThatDoesNotReadItsRepliesStopsBeingRead) {
   // What it did read: at most the 64 replies it may hold, those in its last
   // write (64 KiB) and those the socket buffer took. That buffer is
   // net.core.wmem_default, which a send may overshoot by one skb of up to half
-  // of it; replies vary in length, so count them 10 % shorter than the first.
+  // of it; replies vary in length (STATUS has grown to ~1.1 kB with each
+  // sensor's health, and its numbers change width), so count them 20 % shorter
+  // than the first.
   const int unread_sends = (unread + charge - 1) / charge;
   const std::size_t read_commands = static_cast<std::size_t>(kSends - unread_sends) * kPerSend;
   std::size_t wmem = 212992;
@@ -106,7 +108,7 @@ TEST(FlowControl, AClientThatDoesNotReadItsRepliesStopsBeingRead) {
     if (std::fscanf(f, "%zu", &wmem) != 1) wmem = 212992;
     std::fclose(f);
   }
-  const std::size_t most = 64 + (65536 + wmem * 3 / 2) * 10 / (reply_bytes * 9) + kPerSend;
+  const std::size_t most = 64 + (65536 + wmem * 3 / 2) * 10 / (reply_bytes * 8) + kPerSend;
   EXPECT_LE(read_commands, most) << "replies of " << reply_bytes << " bytes, wmem_default " << wmem;
   int answered = 0;
   while (answered < kCommands && c.line_of("STATUS", 5s)) ++answered;
