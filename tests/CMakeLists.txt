@@ -42,3 +42,5 @@ if(IMUFUSE_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 add_subdirectory(packaging)
+# The soak (label soak): run alone, after the rest (tests/run-all.sh).
+add_subdirectory(soak)

@@ -1,7 +1,8 @@
 #!/bin/bash
 # Builds imufuse and runs the whole suite. What CI runs (via .ci/run):
 #   1. the fusion library alone with -fno-exceptions -fno-rtti (the firmware's view of it);
-#   2. the main build (RelWithDebInfo, -Wall -Wextra -Werror) and every ctest test;
+#   2. the main build (RelWithDebInfo, -Wall -Wextra -Werror) and every ctest test but the
+#      soak, then the 3-minute soak alone (label soak: it should not share the CPUs);
 #   3. an ASan+UBSan build running the unit, integration and driver tests;
 #   4. a TSan build running the daemon, client and driver tests (the threaded code);
 #   5. the libFuzzer targets (clang), each for FUZZ_SECONDS (default 60).
@@ -24,7 +25,10 @@ cmake -S . -B "$root/main" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$root/main" -j "$jobs"
 
 step "test suite"
-ctest --test-dir "$root/main" --output-on-failure -j "$jobs"
+ctest --test-dir "$root/main" --output-on-failure -j "$jobs" -LE soak
+
+step "soak (3 minutes, alone)"
+ctest --test-dir "$root/main" --output-on-failure -L soak
 
 if [ "$sanitizers" = 1 ]; then
   test_targets="imufuse_unit_tests imufuse_integration_tests imufuse_driver_tests imufuse imufused"
