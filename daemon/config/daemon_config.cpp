@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <toml++/toml.h>
@@ -593,10 +594,15 @@ fusion::PipelineConfig to_pipeline_config(
 namespace {
 
 bool group_exists(const std::string& name) {
-  std::vector<char> buf(16384);
-  group g{};
-  group* out = nullptr;
-  return getgrnam_r(name.c_str(), &g, buf.data(), buf.size(), &out) == 0 && out;
+  // A group with many members (LDAP) needs more than any fixed buffer.
+  for (std::size_t size = 16384; size <= (std::size_t{1} << 26); size *= 2) {
+    std::vector<char> buf(size);
+    group g{};
+    group* out = nullptr;
+    const int e = getgrnam_r(name.c_str(), &g, buf.data(), buf.size(), &out);
+    if (e != ERANGE) return e == 0 && out;
+  }
+  return true;  // too big to read is not "no such group"
 }
 
 }  // namespace
@@ -618,6 +624,18 @@ std::vector<std::string> check_on_host(const DaemonConfig& c) {
     warnings.push_back(where("socket.admin_group") + ": socket.admin_group: no group '" + c.socket.admin_group +
                        "' on this system: only root may use `set`");
   return warnings;
+}
+
+void check_pipeline(const DaemonConfig& c) {
+  const fusion::PipelineConfig p = to_pipeline_config(c);
+  // A Pipeline holds its filters and the health model's arrays: kilobytes,
+  // not for the stack.
+  const auto pipeline = std::make_unique<fusion::Pipeline>();
+  if (const fusion::PipelineError e = pipeline->configure(p); e != fusion::PipelineError::None) {
+    std::string why = fusion::pipeline_error_string(e);
+    if (e == fusion::PipelineError::Health) why += std::string(": ") + fusion::health_config_error(p);
+    throw ConfigError(c.source + ": fusion: " + why + " (acquisition.rate " + format_number(c.rate_hz) + " Hz)");
+  }
 }
 
 }  // namespace imufuse::config

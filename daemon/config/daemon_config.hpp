@@ -151,6 +151,11 @@ DaemonConfig load_config_file(const std::string& path);
 // would refuse; returns warnings for what it would run with. imufused runs it
 // before --check-config answers and before it starts, so the two agree.
 std::vector<std::string> check_on_host(const DaemonConfig& c);
+
+// to_pipeline_config(), then what fusion::Pipeline::configure() refuses (a
+// bandwidth at the Nyquist of a --rate given on the command line, a lever-arm
+// cutoff): throws ConfigError, so that --check-config refuses it too.
+void check_pipeline(const DaemonConfig& c);
 DaemonConfig parse_config(const std::string& text, const std::string& name);
 
 // The embedded default: the simulated array with the paper's Table 1 noise at 200 Hz.

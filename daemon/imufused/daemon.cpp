@@ -306,7 +306,9 @@ codec::StatusReport Daemon::status() const {
     const SensorCounters c = source_->counters(static_cast<int>(i));
     s.counters = {{"bad_transfer", c.bad_transfer}, {"nack", c.nack}, {"register_mismatch", c.register_mismatch},
                   {"reset", c.reset}, {"stuck", c.stuck}};
-    if (have_latest_) {
+    if (!have_latest_) {
+      s.health = "unknown";  // no sample yet: not "ok"
+    } else {
       const HealthSnapshot& h = latest_.health[i];
       s.health = fusion::health_state_name(h.state);
       s.reason = fusion::health_reason_name(h.reason);

@@ -322,13 +322,14 @@ void IioMirror::update(const OutputSample& o) {
   if (devices_.empty()) return;
   auto lsb = [](double v, double scale) { return std::llround(v / scale); };
   Device& fused = devices_[0];
-  if (fused.removed) return;  // put back first, at the next poll_writes()
-  for (int a = 0; a < 3; ++a) {
-    if (o.fused.valid >> a & 1u) write_raw(fused, RawValue(kGyroX + a), lsb(o.fused.gyro[a], kFusedAnglvelScale));
-    if (o.fused.valid >> (3 + a) & 1u)
-      write_raw(fused, RawValue(kAccelX + a), lsb(o.fused.accel[a], kFusedAccelScale));
+  if (!fused.removed) {  // else put back first, at the next poll_writes()
+    for (int a = 0; a < 3; ++a) {
+      if (o.fused.valid >> a & 1u) write_raw(fused, RawValue(kGyroX + a), lsb(o.fused.gyro[a], kFusedAnglvelScale));
+      if (o.fused.valid >> (3 + a) & 1u)
+        write_raw(fused, RawValue(kAccelX + a), lsb(o.fused.accel[a], kFusedAccelScale));
+    }
+    if (std::isfinite(o.fused.temp)) write_raw(fused, kTemp, std::llround(o.fused.temp * 1000));
   }
-  if (std::isfinite(o.fused.temp)) write_raw(fused, kTemp, std::llround(o.fused.temp * 1000));
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     const fusion::SensorSample& s = o.input.sensor[i];
     const SensorInfo& info = sensors_[i];

@@ -93,7 +93,9 @@ int main(int argc, char** argv) {
       cfg = std::move(sim);
     }
     if (vm.count("rate")) cfg.rate_hz = rate;
-    config::to_pipeline_config(cfg);  // noise densities present, ranges consistent
+    // Noise densities present, ranges consistent, and what the pipeline
+    // itself would refuse at the rate in effect (--rate included).
+    config::check_pipeline(cfg);
     // What this machine must have (the groups): the same check for
     // --check-config and for a start (which logs the warnings once it runs).
     opts.config_warnings = config::check_on_host(cfg);

@@ -59,7 +59,24 @@ bool PathLock::acquire(const std::string& path, Failure* why) {
   std::filesystem::create_directories(std::filesystem::path(lock).parent_path(), ec);
   // A few rounds: the holder may be releasing it as we look (see release()).
   for (int round = 0; round < 8; ++round) {
-    const int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+    int fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd < 0 && errno == EACCES) {
+      // Left by a daemon of another user (one run as root with --allow-root,
+      // killed): if nobody holds it, it is stale; unlink it while holding its
+      // lock (as release() does) and make our own in the next round.
+      const int stale = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+      if (stale >= 0 && ::flock(stale, LOCK_EX | LOCK_NB) == 0 && ::unlink(lock.c_str()) == 0) {
+        ::close(stale);
+        continue;
+      }
+      if (stale >= 0) {
+        why->holder = read_pid(stale);
+        ::close(stale);
+        why->error = why->holder ? 0 : EACCES;
+        return false;
+      }
+      errno = EACCES;
+    }
     if (fd < 0) {
       why->error = errno;
       return false;

@@ -121,9 +121,10 @@ void rlimit_raise(int resource, rlim_t wanted, const char* name, const char* key
               std::strerror(err), partly ? ", raised the soft limit to the hard one" : "", key);
 }
 
-void file_hand_over(const PrivilegePlan& plan, const std::string& path, const char* key) {
-  // The owner only: the group stays what socket.group made it.
-  if (::lchown(path.c_str(), plan.uid, static_cast<gid_t>(-1)) != 0)
+void file_hand_over(const PrivilegePlan& plan, const std::string& path, const char* key, bool own_group = false) {
+  // The owner, and with own_group the group too: the socket without a
+  // socket.group is "the daemon's own group", which is the user's, not root's.
+  if (::lchown(path.c_str(), plan.uid, own_group ? plan.gid : static_cast<gid_t>(-1)) != 0)
     log_warning("%s: cannot give %s to user '%s' (%s); it may be left behind at exit", key, path.c_str(),
                 plan.user.c_str(), std::strerror(errno));
 }
@@ -180,7 +181,7 @@ void privileges_drop(const PrivilegePlan& plan, const config::DaemonConfig& conf
   // Made as root, removed by the user at exit: in a sticky directory (/tmp)
   // only their owner may remove them.
   if (!socket_activated) {
-    file_hand_over(plan, config.socket.path, "socket.path");
+    file_hand_over(plan, config.socket.path, "socket.path", config.socket.group.empty());
     file_hand_over(plan, PathLock::lock_path_for(config.socket.path), "socket.path");
   }
   if (config.mirror.enabled) file_hand_over(plan, PathLock::lock_path_for(config.mirror.path), "mirror.path");

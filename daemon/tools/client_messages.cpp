@@ -112,10 +112,10 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
       s.in_use = e.at("in_use").get<bool>();
       for (const auto& [name, value] : e.at("counters").items()) s.counters[name] = value.get<std::uint64_t>();
       if (const auto h = e.find("health"); h != e.end()) {
-        s.health = h->at("state").get<std::string>();
-        s.reason = h->at("reason").get<std::string>();
-        for (const auto& [name, value] : h->at("counters").items())
-          s.health_counters[name] = value.get<std::uint64_t>();
+        s.health = h->value("state", std::string("unknown"));
+        s.reason = h->value("reason", std::string("none"));
+        if (const auto c = h->find("counters"); c != h->end())
+          for (const auto& [name, value] : c->items()) s.health_counters[name] = value.get<std::uint64_t>();
       } else {
         s.health_known = false;
       }

@@ -1,6 +1,7 @@
 #include "imufuse/fusion/sensor_health.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <cmath>
 
 namespace imufuse::fusion {
@@ -452,7 +453,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
   for (int i = 0; i < n_; ++i) {
     SensorHealth& s = health_[i];
     ChannelHealth& h = s.channel[c];
-    ++h.samples_in_state;
+    if (h.samples_in_state != UINT32_MAX) ++h.samples_in_state;  // 49 days at 1 kHz: saturate, not wrap
     const bool used = (admit >> i) & 1u;
     s.used = static_cast<std::uint8_t>(used ? s.used | (1u << c) : s.used & ~(1u << c));
     if (used || !((present >> i) & 1u) || outlier[i]) continue;

@@ -60,3 +60,17 @@ TEST(CheckConfig, AMissingAdminGroupIsTheSameWarningInBoth) {
   EXPECT_EQ(checked, 0) << log;
   EXPECT_NE(log.find("<4>imufused: " + want), std::string::npos) << log;
 }
+
+TEST(CheckConfig, ARateOnTheCommandLineIsCheckedAgainstTheBandwidths) {
+  TempDir d;
+  imufuse::test::write_file(d.path("t.conf"), "[fusion]\ngyro_bandwidth = 10\n");
+  for (const bool check : {true, false}) {
+    std::vector<std::string> args{"--config", d.path("t.conf"), "--rate", "15", "--socket", d.path("s.sock"),
+                                  "--mirror", d.path("iio")};
+    if (check) args.push_back("--check-config");
+    DaemonProcess p(IMUFUSED_BIN, args, d.dir().string(), {}, false, false);
+    EXPECT_EQ(p.wait(20s), 78) << check << p.log();
+    EXPECT_NE(p.log().find(d.path("t.conf") + ": fusion: filter bandwidth"), std::string::npos) << p.log();
+    EXPECT_NE(p.log().find("(acquisition.rate 15 Hz)"), std::string::npos) << p.log();
+  }
+}

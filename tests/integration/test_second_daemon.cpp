@@ -165,7 +165,10 @@ TEST(SecondDaemon, TheMirrorRepairsItselfWhenItsFilesAreRemoved) {
     return slurp(m + "/iio:device1/name") == "mpu9150\n" && fs::exists(m + "/iio:device1/in_temp_offset") &&
            fs::exists(m + "/iio:device1/in_anglvel_x_raw");
   })) << p->log();
-  EXPECT_TRUE(eventually([&] { return repairs() == 1; })) << p->log();
+  // At least one repair per removal: a removal the daemon sees in two polls
+  // (the test thread descheduled between two calls) may take two.
+  EXPECT_TRUE(eventually([&] { return repairs() >= 1; })) << p->log();
+  const std::size_t after_device = repairs();
   // Single files, constant and writable ones.
   fs::remove(m + "/iio:device0/in_anglvel_scale");
   fs::remove(m + "/iio:device0/in_anglvel_filter_low_pass_3db_frequency");
@@ -173,23 +176,26 @@ TEST(SecondDaemon, TheMirrorRepairsItselfWhenItsFilesAreRemoved) {
     return slurp(m + "/iio:device0/in_anglvel_scale") == "0.000001000\n" &&
            slurp(m + "/iio:device0/in_anglvel_filter_low_pass_3db_frequency") == "10.000000\n";
   })) << p->log();
-  EXPECT_TRUE(eventually([&] { return repairs() == 2; })) << p->log();
-  // The whole tree.
-  fs::remove_all(m);
+  EXPECT_TRUE(eventually([&] { return repairs() > after_device; })) << p->log();
+  const std::size_t after_files = repairs();
+  // The whole tree (the daemon may be putting it back as it goes: no throw).
+  std::error_code ec;
+  fs::remove_all(m, ec);
   EXPECT_TRUE(eventually([&] {
     return slurp(m + "/iio:device0/name") == "imufuse\n" && slurp(m + "/iio:device4/name") == "mpu9150\n" &&
            fs::exists(m + "/iio:device4/in_accel_z_raw");
   })) << p->log();
-  EXPECT_TRUE(eventually([&] { return repairs() == 3; })) << p->log();
+  EXPECT_TRUE(eventually([&] { return repairs() > after_files; })) << p->log();
   // Written again and again afterwards, without another word in the log.
   const std::string raw = m + "/iio:device2/in_anglvel_y_raw";
   const std::string before = slurp(raw);
   EXPECT_TRUE(eventually([&] { return slurp(raw) != before && !slurp(raw).empty(); }));
+  const std::size_t settled = repairs();
   std::this_thread::sleep_for(1s);
   const std::string log = p->log();
-  EXPECT_EQ(repairs(), 3u) << log;
+  EXPECT_EQ(repairs(), settled) << log;
   EXPECT_EQ(log.find("rejected"), std::string::npos) << log;
-  EXPECT_EQ(count(log, "<4>mirror"), 3u) << "no warning but the repairs: " << log;
+  EXPECT_EQ(count(log, "<4>mirror"), settled) << "no warning but the repairs: " << log;
   // A write to the repaired bandwidth file is still applied.
   { std::ofstream(m + "/iio:device0/in_anglvel_filter_low_pass_3db_frequency") << "7\n"; }
   EXPECT_TRUE(eventually([&] {
