@@ -14,10 +14,17 @@ option(IMUFUSE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(IMUFUSE_FUSION_ONLY "Build only the fusion library (the -fno-exceptions check)" OFF)
 set(IMUFUSE_SANITIZE "" CACHE STRING "Sanitizer build: empty, 'address' (ASan+UBSan) or 'thread'")
 option(IMUFUSE_FUZZ "Build the libFuzzer targets (clang; tests/fuzz/run-fuzzers.sh)" OFF)
+# Off for users: a newer compiler's new warning must not break their build. tests/run-all.sh
+# (and so CI) turns it on.
+option(IMUFUSE_WERROR "Make compiler warnings on imufuse's own code errors" OFF)
 
-# Warnings are errors on our own code only; third-party headers come in as SYSTEM.
+# Warnings (and, with IMUFUSE_WERROR, errors) on our own code only; third-party headers
+# come in as SYSTEM.
 function(imufuse_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Werror)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(IMUFUSE_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
 endfunction()
 
 if(IMUFUSE_SANITIZE STREQUAL "address")

@@ -26,7 +26,7 @@ if(IMUFUSE_INTEGRATION_TESTS)
                         GTest::gtest_main)
   target_compile_definitions(imufuse_integration_tests PRIVATE
     IMUFUSE_BIN="$<TARGET_FILE:imufuse>" IMUFUSED_BIN="$<TARGET_FILE:imufused>"
-    IMUFUSE_TEST_DATA="${IMUFUSE_TEST_DATA}")
+    IMUFUSE_TEST_DATA="${IMUFUSE_TEST_DATA}" IMUFUSE_README="${PROJECT_SOURCE_DIR}/README.md")
   add_dependencies(imufuse_integration_tests imufuse imufused)
   imufuse_warnings(imufuse_integration_tests)
   gtest_discover_tests(imufuse_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)

@@ -1,11 +1,15 @@
 #!/bin/bash
 # Builds imufuse and runs the whole suite. What CI runs (via .ci/run):
-#   1. the fusion library alone with -fno-exceptions -fno-rtti (the firmware's view of it);
-#   2. the main build (RelWithDebInfo, -Wall -Wextra -Werror) and every ctest test but the
-#      soak, then the 3-minute soak alone (label soak: it should not share the CPUs);
+#   1. the fusion library alone with -fno-exceptions -fno-rtti (the firmware's view of it),
+#      as MinSizeRel: so the four CMake build types are all built, with warnings as errors;
+#   2. the main build (Release, the build type most users pick; the sanitizer builds below
+#      are Debug and RelWithDebInfo) and every ctest test but the soak, then the 3-minute
+#      soak alone (label soak: it should not share the CPUs);
 #   3. an ASan+UBSan build running the unit, integration and driver tests;
 #   4. a TSan build running the daemon, client and driver tests (the threaded code);
 #   5. the libFuzzer targets (clang), each for FUZZ_SECONDS (default 60).
+# Our own code builds with -Wall -Wextra everywhere; here, and only here, with
+# IMUFUSE_WERROR=ON as well, so a warning fails CI but never a user's build.
 # BUILD_ROOT picks where the build trees go (default ./build); SANITIZERS=0 skips 3 to 5.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,11 +21,11 @@ start=$(date +%s)
 step() { printf '\n== %s (%ds)\n' "$*" "$(( $(date +%s) - start ))"; }
 
 step "fusion library, no exceptions, no RTTI"
-cmake -S . -B "$root/fusion-only" -DIMUFUSE_FUSION_ONLY=ON -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B "$root/fusion-only" -DIMUFUSE_FUSION_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
 cmake --build "$root/fusion-only" -j "$jobs"
 
 step "main build"
-cmake -S . -B "$root/main" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake -S . -B "$root/main" -DCMAKE_BUILD_TYPE=Release -DIMUFUSE_WERROR=ON >/dev/null
 cmake --build "$root/main" -j "$jobs"
 
 step "test suite"
@@ -34,7 +38,7 @@ if [ "$sanitizers" = 1 ]; then
   test_targets="imufuse_unit_tests imufuse_integration_tests imufuse_driver_tests imufuse imufused"
 
   step "ASan+UBSan build"
-  cmake -S . -B "$root/asan" -DCMAKE_BUILD_TYPE=Debug -DIMUFUSE_SANITIZE=address -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
+  cmake -S . -B "$root/asan" -DCMAKE_BUILD_TYPE=Debug -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=address -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
   # shellcheck disable=SC2086
   cmake --build "$root/asan" -j "$jobs" --target $test_targets
   step "ASan+UBSan tests"
@@ -43,7 +47,7 @@ if [ "$sanitizers" = 1 ]; then
     ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -L 'unit|integration|drivers'
 
   step "TSan build"
-  cmake -S . -B "$root/tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIMUFUSE_SANITIZE=thread -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
+  cmake -S . -B "$root/tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=thread -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
   # Only the threaded code's tests: the unit tests are single-threaded and ASan covers them.
   cmake --build "$root/tsan" -j "$jobs" --target imufuse_integration_tests imufuse_driver_tests imufuse imufused
   step "TSan tests (threads: daemon, clients, /dev/i2c-N workers)"

@@ -101,6 +101,20 @@ bool check_header(std::span<const std::string> names, CsvError& err) {
   return true;
 }
 
+// "path:line[:column]: ". Built by appending: GCC 12 at -O3 raises a false
+// -Wrestrict on `"literal" + std::string&&` (GCC bug 105329).
+std::string location(const std::string& path, std::size_t line, std::size_t col) {
+  std::string s = path;
+  s += ':';
+  s += std::to_string(line);
+  if (col) {
+    s += ':';
+    s += std::to_string(col);
+  }
+  s += ": ";
+  return s;
+}
+
 bool looks_numeric_row(std::string_view line) {
   line = trim(line);
   if (line.empty()) return false;
@@ -113,8 +127,12 @@ bool looks_numeric_row(std::string_view line) {
 std::string csv_missing_column(const std::string& path, std::string_view name,
                                std::span<const std::string> names) {
   std::string s = path + ": no column " + quote(name) + " (columns: ";
-  for (std::size_t i = 0; i < names.size() && i < 12; ++i) s += (i ? "," : "") + escaped(names[i]);
-  return s + (names.size() > 12 ? ",...)" : ")");
+  for (std::size_t i = 0; i < names.size() && i < 12; ++i) {
+    if (i) s += ',';
+    s += escaped(names[i]);
+  }
+  s += names.size() > 12 ? ",...)" : ")";
+  return s;
 }
 
 std::vector<std::string> csv_parse_header(std::string_view line) {
@@ -217,9 +235,7 @@ void csv_format_header(std::span<const std::string> names, std::string& out) {
 
 std::optional<CsvReader> CsvReader::open(std::istream& in, std::string path, std::string* err) {
   CsvReader r(in, std::move(path));
-  auto where = [&](std::size_t col) {
-    return r.path_ + ":" + std::to_string(r.line_) + (col ? ":" + std::to_string(col) : "") + ": ";
-  };
+  auto where = [&](std::size_t col) { return location(r.path_, r.line_, col); };
   for (Line got; (got = read_line(in, r.buf_)) != Line::End;) {
     ++r.line_;
     if (got == Line::TooLong) {
@@ -280,9 +296,7 @@ bool load_table(std::istream& in, const std::string& path, std::span<const std::
   table = NumericTable{};
   std::string line;
   std::size_t lineno = 0;
-  auto where = [&](std::size_t col) {
-    return path + ":" + std::to_string(lineno) + (col ? ":" + std::to_string(col) : "") + ": ";
-  };
+  auto where = [&](std::size_t col) { return location(path, lineno, col); };
   // The first non-blank line decides the format.
   Line got = Line::End;
   while ((got = read_line(in, line)) != Line::End) {

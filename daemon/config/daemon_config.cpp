@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iomanip>
 #include <set>
 #include <sstream>
 #include <toml++/toml.h>
@@ -59,7 +60,11 @@ class Section {
     if (!n->is_number() || !v) fail(key, "expected a number");
     if (!(*v >= lo && *v <= hi)) {
       std::ostringstream s;
-      s << "value " << *v << " outside [" << lo << ", " << hi << "]";
+      if (n->is_integer())
+        s << "value " << *n->value<std::int64_t>();  // as written, not 2.09715e+06
+      else
+        s << std::setprecision(17) << "value " << *v << std::setprecision(6);
+      s << " outside [" << lo << ", " << hi << "]";
       fail(key, s.str());
     }
     if constexpr (std::is_integral_v<T>) {
@@ -68,6 +73,22 @@ class Section {
     } else {
       out = static_cast<T>(*v);
     }
+  }
+
+  // A file mode: a TOML integer (0o660), its errors in octal.
+  void mode(const std::string& key, unsigned& out) {
+    const toml::node* n = node(key);
+    if (!n) return;
+    std::optional<std::int64_t> v = n->value<std::int64_t>();
+    if (!n->is_integer() || !v) fail(key, "expected a file mode, a TOML octal integer such as 0o660");
+    if (*v < 0 || *v > 0777) {
+      std::ostringstream s;
+      if (*v < 0) s << *v;
+      else s << "0o" << std::oct << *v;
+      s << " is not a file mode (0o0 to 0o777, such as 0o660)";
+      fail(key, s.str());
+    }
+    out = static_cast<unsigned>(*v);
   }
 
   void boolean(const std::string& key, bool& out) {
@@ -404,7 +425,7 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     if (s.has("path") && (c.socket.path.empty() || c.socket.path.size() > 107))
       s.fail("path", c.socket.path.empty() ? "must name a file (it is empty)"
                                            : "longer than the 107 bytes a Unix socket path may have");
-    s.number("mode", c.socket.mode, 0, 0777);
+    s.mode("mode", c.socket.mode);
     s.string("group", c.socket.group);
     s.string("admin_group", c.socket.admin_group);
     if (s.has("group")) c.positions["socket.group"] = s.where("group");

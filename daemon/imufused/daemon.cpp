@@ -12,6 +12,7 @@
 
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "log.hpp"
+#include "signal_watch.hpp"
 #include "thread_policy.hpp"
 
 namespace imufuse::daemon {
@@ -60,7 +61,7 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   // first one's sensors, binds over its socket or rewrites its mirror.
   // As root, the directories those claims live in become the user's first.
   privileges_prepare(options_.privileges, config_);
-  server_ = std::make_unique<Server>(io_, *this, config_.socket);
+  server_ = std::make_unique<Server>(io_, *this, config_.socket, options_.activated_fd);
   server_->set_decimate(static_cast<std::uint32_t>(config_.socket.decimate));
   if (config_.mirror.enabled) mirror_ = std::make_unique<IioMirror>(config_.mirror.path, config_);
 
@@ -164,7 +165,8 @@ std::string Daemon::status_line() const {
   std::ostringstream s;
   s.precision(4);
   s << (measured_rate_ > 0 ? measured_rate_ : config_.rate_hz) << " Hz, " << in_use << "/"
-    << source_->sensors().size() << " sensors in use, " << server_->clients() << " clients";
+    << source_->sensors().size() << (source_->sensors().size() == 1 ? " sensor" : " sensors") << " in use, "
+    << server_->clients() << (server_->clients() == 1 ? " client" : " clients");
   return s.str();
 }
 
@@ -365,27 +367,15 @@ void Daemon::stop(int signal) {
 }
 
 int Daemon::run() {
-  signals_.add(SIGTERM);
-  signals_.add(SIGINT);
-  signals_.add(SIGHUP);
-  std::function<void(const boost::system::error_code&, int)> on_signal = [&](const boost::system::error_code& ec,
-                                                                            int sig) {
-    if (ec) return;
-    if (sig == SIGHUP) {
-      reload();
-      signals_.async_wait(on_signal);
-    } else {
-      stop(sig);
-    }
-  };
-  signals_.async_wait(on_signal);
+  SignalWatch watch(signals_, [this] { reload(); }, [this](int sig) { stop(sig); });
   started_ = last_mirror_ = last_watchdog_ = last_status_ = rate_since_ = Clock::now();
   loop_->start();
   setup_io_thread();  // after the acquisition thread exists, so it inherits none of this
   arm_wakeup();
-  log_info("imufused %s: %s backend, %zu sensors, %g Hz, socket %s%s%s; acquisition thread CPU %d, SCHED_FIFO %d; "
+  log_info("imufused %s: %s backend, %zu sensor%s, %g Hz, socket %s%s%s; acquisition thread CPU %d, SCHED_FIFO %d; "
            "I/O thread CPU %d, SCHED_FIFO %d (as granted; CPU -1: any, SCHED_FIFO 0: normal scheduling)",
-           IMUFUSE_VERSION, source_->name(), source_->sensors().size(), config_.rate_hz, server_->path().c_str(),
+           IMUFUSE_VERSION, source_->name(), source_->sensors().size(), source_->sensors().size() == 1 ? "" : "s",
+           config_.rate_hz, server_->path().c_str(),
            mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", loop_->cpu(),
            loop_->realtime_scheduling() ? config_.realtime.priority : 0, io_cpu_, io_priority_);
   for (const std::string& w : options_.config_warnings) log_warning("%s", w.c_str());

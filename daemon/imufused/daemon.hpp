@@ -29,6 +29,7 @@ struct DaemonOptions {
   std::optional<std::string> mirror_path;
   std::optional<double> rate_hz;
   PrivilegePlan privileges;  // what to do about root (privileges_plan)
+  int activated_fd = -1;     // systemd's listening socket (activation_socket()), or -1
   // config::check_on_host()'s warnings: logged once the daemon runs, so that a
   // start that fails says one thing, the reason it failed.
   std::vector<std::string> config_warnings;

@@ -1,5 +1,6 @@
 #include "server.hpp"
 
+#include <fcntl.h>
 #include <grp.h>
 #include <pwd.h>
 #include <sys/socket.h>
@@ -81,15 +82,26 @@ bool stale_socket(const std::string& path) {
 
 }  // namespace
 
-Server::Server(asio::io_context& io, SessionHost& host, const config::SocketConfig& config)
+int activation_socket() {
+  // 0: leave LISTEN_FDS and LISTEN_PID set, for a standby daemon that
+  // re-executes itself (same pid) to be activated again.
+  const int n = sd_listen_fds(0);
+  if (n <= 0) return -1;
+  if (n > 1) throw std::runtime_error("socket: systemd passed " + std::to_string(n) + " sockets, expected one");
+  if (sd_is_socket_unix(SD_LISTEN_FDS_START, SOCK_STREAM, 1, nullptr, 0) <= 0)
+    throw std::runtime_error("socket: the socket systemd passed is not a listening AF_UNIX stream socket");
+  return SD_LISTEN_FDS_START;
+}
+
+Server::Server(asio::io_context& io, SessionHost& host, const config::SocketConfig& config, int activated_fd)
     : io_(io), host_(host), config_(config), acceptor_(io), accept_timer_(io), path_(config.path) {
   if (auto gid = group_id(config.admin_group)) admin_gid_ = *gid;
-  const int n = sd_listen_fds(1);
-  if (n > 1) throw std::runtime_error("socket: systemd passed " + std::to_string(n) + " sockets, expected one");
-  if (n == 1) {
-    if (sd_is_socket_unix(SD_LISTEN_FDS_START, SOCK_STREAM, 1, nullptr, 0) <= 0)
-      throw std::runtime_error("socket: the socket systemd passed is not a listening AF_UNIX stream socket");
-    acceptor_.assign(stream(), SD_LISTEN_FDS_START);
+  if (activated_fd >= 0) {
+    // A copy: the caller keeps the original, which outlives a daemon that
+    // fails to start (standby.hpp).
+    const int fd = ::fcntl(activated_fd, F_DUPFD_CLOEXEC, 3);
+    if (fd < 0) throw std::runtime_error(std::string("socket: duplicating systemd's socket: ") + std::strerror(errno));
+    acceptor_.assign(stream(), fd);
     activated_ = true;
     path_ = "(socket activation)";
     return;

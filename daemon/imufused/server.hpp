@@ -21,13 +21,18 @@
 
 namespace imufuse::daemon {
 
+// The listening socket systemd passed (socket activation), checked, or -1
+// when there is none. Throws std::runtime_error when what was passed is not
+// one listening AF_UNIX stream socket.
+int activation_socket();
+
 class Server {
  public:
-  // Takes the socket systemd passed, or claims socket.path (PathLock) without
-  // touching it yet: the first thing the daemon does, before its sensors.
-  // Throws std::runtime_error naming socket.path on failure, and when another
-  // daemon holds it.
-  Server(boost::asio::io_context& io, SessionHost& host, const config::SocketConfig& config);
+  // Takes (a copy of) activated_fd, systemd's socket, or without one claims
+  // socket.path (PathLock) without touching it yet: the first thing the
+  // daemon does, before its sensors. Throws std::runtime_error naming
+  // socket.path on failure, and when another daemon holds it.
+  Server(boost::asio::io_context& io, SessionHost& host, const config::SocketConfig& config, int activated_fd);
   ~Server();
 
   // Binds the claimed path (replacing a stale socket file) and starts

@@ -167,6 +167,9 @@ void Session::handle_line(std::string_view line) {
   std::string out;
   if (auto* e = std::get_if<codec::CommandError>(&cmd)) {
     codec::encode_error(e->message, out);
+  } else if (std::string why = host_.unavailable();
+             !why.empty() && !std::holds_alternative<codec::VersionCommand>(cmd)) {
+    codec::encode_error(why, out);
   } else if (auto* w = std::get_if<codec::WatchCommand>(&cmd)) {
     codec::encode_watch_ack(*w, out);
     send_json(std::move(out));  // the ack goes out in the old format, before any frame

@@ -19,6 +19,9 @@ class SessionHost {
   // Applies a `set` from an authorised peer; returns "" or a one-line error.
   virtual std::string apply_set(const codec::SetCommand& set) = 0;
   virtual codec::FilterSettings settings() const = 0;
+  // Non-empty when the daemon is not running its sensors at all (standby.hpp):
+  // every command but `version` is answered with this ERROR.
+  virtual std::string unavailable() const { return {}; }
 };
 
 }  // namespace imufuse::daemon

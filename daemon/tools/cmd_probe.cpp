@@ -284,6 +284,18 @@ void print_sensor(std::size_t b, const Backend& be, const drv::MpuDriver& d) {
   }
 }
 
+// Why a bus gave no sample: its transfer, or, when the transfer was fine, the
+// driver (frozen data makes it reset the part; a part being brought up).
+std::string no_sample_reason(const drv::MpuSample& s, const drv::MpuDriver* d, std::uint64_t& stuck) {
+  if (s.status != drv::BusStatus::ok || !d) return drv::bus_status_name(s.status);
+  if (d->counters().stuck != stuck) {
+    stuck = d->counters().stuck;
+    return "frozen data: the same 14 bytes " + std::to_string(d->settings().frozen_samples) +
+           " times; the part is being reset";
+  }
+  return std::string("the sensor is not running: ") + drv::mpu_state_name(d->state());
+}
+
 void print_counters(std::size_t b, const drv::MpuDriver& d) {
   const auto& c = d.counters();
   std::printf("  bus %zu: bad_transfer %" PRIu64 " nack %" PRIu64 " register_mismatch %" PRIu64 " reset %" PRIu64
@@ -323,6 +335,9 @@ int run(const Options& o) {
   const std::uint64_t calls_before = be.port_calls();
   const auto period = static_cast<std::uint64_t>(1e9 / o.rate);
   std::vector<drv::MpuSample> out(n);
+  std::vector<std::uint64_t> stuck(n);  // each driver's stuck count, to tell when it changes
+  for (std::size_t b = 0; b < n; ++b)
+    if (const auto* d = sensors.driver(b)) stuck[b] = d->counters().stuck;
   std::uint64_t next = be.now();
   const std::size_t int_lines = be.gpio_port ? be.gpio_port->data_ready_count() : 0;
   std::vector<std::uint64_t> int_stamps(int_lines);
@@ -344,7 +359,7 @@ int run(const Options& o) {
       const auto& s = out[b];
       if (s.status == drv::BusStatus::inactive) continue;
       if (!s.valid) {
-        std::printf("  bus %zu: no sample (%s)\n", b, drv::bus_status_name(s.status));
+        std::printf("  bus %zu: no sample (%s)\n", b, no_sample_reason(s, sensors.driver(b), stuck[b]).c_str());
         continue;
       }
       std::printf("  bus %zu: t %" PRIu64 ".%09" PRIu64 " s +%.1f us  gyro %+.5f %+.5f %+.5f rad/s  accel %+.4f %+.4f %+.4f m/s^2  %.2f C\n",
@@ -391,7 +406,9 @@ int cmd_probe(int argc, char** argv) {
       ("clock", po::value(&o.clock_hz)->default_value(400000), "bit-bang SCL target, Hz (100000 or 400000)")
       ("model", po::value(&o.model)->default_value("mpu9150"),
        "expected part, picks among the WHO_AM_I 0x68 parts; the simulators' part")
-      ("magnetometer", po::bool_switch(&o.magnetometer), "MPU-9150: read the AK8975 through the bypass")
+      ("magnetometer", po::bool_switch(&o.magnetometer),
+       "MPU-9150: find the AK8975 through the I2C bypass and read its sensitivity adjustment (ASA); "
+       "the field itself is not read yet")
       ("sim-fault", po::value(&o.faults)->composing(), "BUS:KIND fault for a simulated bus (see above)");
   po::variables_map vm;
   if (auto status = parse_options(argc, argv, kSynopsis, desc, vm)) return *status;

@@ -17,7 +17,7 @@ constexpr const char* kSynopsis =
     "Runs the paper's static (Table 2), constant-rate (Tables 3-5) and oscillating\n"
     "experiments on the simulated array with the paper's Table 1 noise at 200 Hz and\n"
     "prints each figure as `simulated (paper)`. The simulator has white noise only; the\n"
-    "paper's rig also had turntable vibration, so its dynamic sigmas are larger.";
+    "paper's rig also had turntable vibration, so its fused dynamic sigmas are larger.";
 
 void print_static(const StaticResult& r) {
   std::printf("\nTable 2. Noise densities of the static test: simulated (paper)\n");
@@ -41,12 +41,12 @@ void print_static(const StaticResult& r) {
 
 void print_table3(const std::vector<RateResult>& results) {
   std::printf("\nTable 3. Standard deviation of the z gyros, deg/s: simulated (paper)\n");
-  std::printf("  %-9s %-17s %-17s %-17s %-17s %-17s\n", "rate", "Gz1", "Gz2", "Gz3", "Gz4", "sigma_m");
+  std::printf("  %-10s %-17s %-17s %-17s %-17s %-17s\n", "rate deg/s", "Gz1", "Gz2", "Gz3", "Gz4", "sigma_m");
   for (int p = 5; p >= 0; --p) {  // the paper lists 12 .. 150
     const double rate = paper::kTable3Rates[5 - p];
     for (const auto& r : results) {
       if (r.rate_dps != rate) continue;
-      std::printf("  %-9.0f", rate);
+      std::printf("  %-10.0f", rate);
       for (int i = 0; i < 5; ++i) {
         char cell[32];
         std::snprintf(cell, sizeof cell, "%.4f (%.4f)", i < 4 ? r.sigma_sensor[i] : r.sigma_m,
@@ -155,9 +155,11 @@ int cmd_reproduce(int argc, char** argv) {
     std::fprintf(stderr, "imufuse reproduce: oscillating test...\n");
     print_oscillate(run_oscillate(s), s.oscillate_square);
   }
-  std::printf("\nThe simulated sigmas are smaller than the paper's: the simulator has white\n"
-              "sensor noise only, while the real rig also shook (turntable vibration), which\n"
-              "is common to all sensors and no fusion removes.\n");
+  std::printf("\nThe simulator has white sensor noise only, from Table 1. The paper's rig also\n"
+              "shook (turntable vibration), which is common to all sensors and which no fusion\n"
+              "removes: its fused and filtered sigmas (Tables 4 and 5) are larger than ours, and\n"
+              "its raw Table 3 sigmas grow with the rate, while ours do not (ours are larger at\n"
+              "12 and 24 deg/s, where the paper's sensors were quieter than its Table 1).\n");
   return kExitOk;
 }
 

@@ -69,12 +69,13 @@ int cmd_set(int argc, char** argv) {
   po::options_description desc("options");
   std::string socket;
   std::vector<std::string> args;
-  desc.add_options()("setting", po::value(&args), "SETTING VALUE pairs (positional)");
   add_socket_option(desc, socket);
+  po::options_description words;  // the SETTING VALUE pairs: the synopsis shows them
+  words.add_options()("setting", po::value(&args));
   po::positional_options_description pos;
   pos.add("setting", -1);
   po::variables_map vm;
-  if (auto status = parse_options(argc, argv, kSynopsis, desc, vm, &pos)) return *status;
+  if (auto status = parse_options(argc, argv, kSynopsis, desc, vm, &pos, &words)) return *status;
 
   codec::SetCommand set;
   std::string err;

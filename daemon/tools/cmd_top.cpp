@@ -175,7 +175,7 @@ std::string render(const View& v, const Window& w, double interval_s) {
       appendf(out, " %d", i);
       ++in_use;
     }
-  appendf(out, "   (%d of %d sensors)\n", in_use, n);
+  appendf(out, "   (%d of %d sensor%s)\n", in_use, n, n == 1 ? "" : "s");
   out += '\n';
 
   appendf(out, "  %-12s %13s %13s %13s\n", "fused", "x", "y", "z");

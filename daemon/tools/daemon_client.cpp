@@ -228,6 +228,9 @@ std::string DaemonClient::request(std::string_view command, std::string_view rep
         throw ClientError("imufused (" + impl_->path + ") closed the connection", kExitUnavailable);
     }
     const std::string cls = codec::message_class(line);
+    // A greeting with rate 0 is a daemon in standby (it could not start):
+    // its ERROR says why and what to fix, whatever was asked.
+    if (cls == "ERROR" && impl_->version.rate_hz == 0) throw ClientError(error_message(line), kExitUnavailable);
     if (cls == reply_class || cls == "ERROR") return line;
     consume_notice(line);
   }

@@ -13,7 +13,11 @@ void usage(std::FILE* f) {
   for (const auto& c : imufuse::tools::commands())
     std::fprintf(f, "  %-10.*s %.*s\n", static_cast<int>(c.name.size()), c.name.data(),
                  static_cast<int>(c.summary.size()), c.summary.data());
-  std::fprintf(f, "\n'imufuse COMMAND --help' describes a command's options.\n");
+  std::fprintf(f,
+               "\noptions:\n"
+               "  -h, --help  show this help and exit\n"
+               "  --version   print the version and exit\n"
+               "\n'imufuse COMMAND --help' describes a command's options.\n");
 }
 
 }  // namespace

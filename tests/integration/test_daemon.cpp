@@ -20,9 +20,11 @@
 #include <cstring>
 
 #include "daemon_process.hpp"
+#include "notify_listener.hpp"
 #include "temp_dir.hpp"
 
 using imufuse::test::DaemonProcess;
+using imufuse::test::NotifyListener;
 using imufuse::test::TempDir;
 using imufuse::test::TestClient;
 using json = nlohmann::json;
@@ -305,36 +307,6 @@ TEST(Daemon, SocketActivation) {
 }
 
 namespace {
-
-// A NOTIFY_SOCKET for the daemon: collects every datagram it sends.
-class NotifyListener {
- public:
-  explicit NotifyListener(const std::string& path) : path_(path) {
-    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-    sockaddr_un a{};
-    a.sun_family = AF_UNIX;
-    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-    bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  }
-  ~NotifyListener() { close(fd_); }
-  // Messages received within `window`.
-  std::vector<std::string> collect(std::chrono::milliseconds window) {
-    std::vector<std::string> out;
-    const auto end = std::chrono::steady_clock::now() + window;
-    while (std::chrono::steady_clock::now() < end) {
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, 20) <= 0) continue;
-      char b[4096];
-      ssize_t n = recv(fd_, b, sizeof b, 0);
-      if (n > 0) out.emplace_back(b, static_cast<std::size_t>(n));
-    }
-    return out;
-  }
-
- private:
-  std::string path_;
-  int fd_;
-};
 
 int count_with(const std::vector<std::string>& msgs, const std::string& what) {
   int n = 0;

@@ -5,7 +5,7 @@
 #   as the imufuse user on a temporary socket and mirror; query it with the
 #   installed `imufuse status`; build a C client against libimufuse-dev with
 #   `pkg-config --cflags imufuse` and read one binary frame; then purge and show
-#   that nothing of the packages is left. Before the purge, systemd_pid1.sh
+#   that nothing of the packages is left but the system user and its groups. Before the purge, systemd_pid1.sh
 #   boots systemd as PID 1 in a namespace and checks socket activation.
 # The machine ends as it started, also when a check fails: the EXIT trap stops
 # the daemon, purges the packages, removes the account and any group the
@@ -240,6 +240,11 @@ case $status in
 esac
 
 # --- purge -------------------------------------------------------------------------------
+# System users stay on purge (Debian practice): the account, both groups, their ids and a
+# membership of imufuse-admin are all as before. (The cleanup then removes them, as this
+# test made them.)
+gpasswd -a imufuse imufuse-admin >/dev/null
+ids_before="$(getent passwd imufuse) $(getent group imufuse) $(getent group imufuse-admin)"
 # shellcheck disable=SC2086
 if out=$(dpkg --purge $pkgs 2>&1); then ok "dpkg --purge $pkgs"; else bad "dpkg --purge: $out"; fi
 for p in $pkgs; do
@@ -258,9 +263,10 @@ for f in $all_files /run/imufuse; do
 done
 if [ -z "$left" ]; then ok "no file or directory of the packages is left"; else bad "left after purge:$left"; fi
 n=$fail
-getent passwd imufuse >/dev/null && bad "the user imufuse is left after purge"
-for g in imufuse imufuse-admin; do getent group "$g" >/dev/null && bad "the group $g is left after purge"; done
-okif "$n" "purge removed the user imufuse and the groups imufuse, imufuse-admin"
+ids_after="$(getent passwd imufuse) $(getent group imufuse) $(getent group imufuse-admin)"
+[ "$ids_after" = "$ids_before" ] || bad "purge changed the system user or groups: before '$ids_before', after '$ids_after'"
+case $(getent group imufuse-admin) in *:imufuse|*:imufuse,*|*,imufuse|*,imufuse,*) ;; *) bad "purge took imufuse out of imufuse-admin" ;; esac
+okif "$n" "purge left the user imufuse, the groups imufuse and imufuse-admin and the membership as they were: $ids_after"
 
 trap - EXIT
 cleanup
