@@ -54,7 +54,9 @@ endif()
 
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+# The plot of `imufuse allan --plot`: FreeType for the PNG text, libpng to write it (no X11).
+pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
+pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 
 add_subdirectory(drivers)
 add_subdirectory(daemon)

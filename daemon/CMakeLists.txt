@@ -23,7 +23,7 @@ list(FILTER IMUFUSE_TOOL_SOURCES EXCLUDE REGEX ".*/imufuse_main\\.cpp$")
 add_library(imufuse_tools STATIC ${IMUFUSE_TOOL_SOURCES})
 target_include_directories(imufuse_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 target_link_libraries(imufuse_tools PUBLIC imufuse_fusion imufuse_codec imufuse_config imufuse_drivers
-                      Boost::program_options PkgConfig::CAIRO tomlplusplus::tomlplusplus)
+                      Boost::program_options PkgConfig::FREETYPE PkgConfig::LIBPNG tomlplusplus::tomlplusplus)
 imufuse_warnings(imufuse_tools)
 
 add_executable(imufuse tools/imufuse_main.cpp)

@@ -14,11 +14,12 @@ PACKAGES="
   libtomlplusplus-dev nlohmann-json3-dev
   libgpiod-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev
+  libfreetype-dev libpng-dev fonts-dejavu-core
   sigrok-cli
   debhelper dpkg-dev build-essential fakeroot lintian systemd man-db
   qemu-system-x86 busybox-static cpio xz-utils kmod patch gcc-12
   clang libclang-rt-dev
+  debootstrap systemd-container
 "
 
 missing=""

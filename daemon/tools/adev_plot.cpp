@@ -1,301 +1,218 @@
 #include "adev_plot.hpp"
 
-#include <cairo-svg.h>
-#include <cairo.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 
+#include "adev_layout.hpp"
+#include "png_writer.hpp"
+#include "raster_canvas.hpp"
+#include "svg_canvas.hpp"
+#include "text_rasterizer.hpp"
+
 namespace imufuse::tools {
 namespace {
 
+using plot::Anchor;
+using plot::Canvas;
+using plot::Marker;
+using plot::Pt;
+using plot::Rgb;
+using plot::Stroke;
+using plot::TextStyle;
+
 // Page in points (SVG) or pixels / kPngScale (PNG).
-constexpr double kWidth = 960, kHeight = 620;
-constexpr double kLeft = 92, kRight = 250, kTop = 66, kBottom = 62;
+constexpr double kWidth = 1000;
+constexpr double kLeft = 92, kRight = 290, kTop = 78;
+constexpr double kPanelHead = 28, kPanelFoot = 56, kPanelGap = 12, kBottom = 8;
 constexpr double kPngScale = 1.5;  // crisp on high-density screens
-constexpr const char* kFont = "DejaVu Sans";
 
-struct Rgb {
-  double r, g, b;
-};
-// Tableau 10: distinct for the usual 3 or 6 axes and kind to colour-blind readers.
-constexpr Rgb kPalette[] = {{0.306, 0.475, 0.655}, {0.949, 0.557, 0.169}, {0.882, 0.341, 0.349},
-                            {0.463, 0.718, 0.698}, {0.349, 0.631, 0.310}, {0.929, 0.788, 0.282},
-                            {0.690, 0.478, 0.631}, {1.000, 0.616, 0.655}, {0.612, 0.459, 0.373},
-                            {0.729, 0.690, 0.675}};
+constexpr Rgb kPage = {0.97, 0.97, 0.965}, kWhite = {1, 1, 1};
+constexpr Rgb kInk = {0.1, 0.1, 0.1}, kAxisInk = {0.2, 0.2, 0.2}, kSoftInk = {0.38, 0.38, 0.38};
+constexpr Rgb kMinorGrid = {0.92, 0.92, 0.92}, kMajorGrid = {0.78, 0.78, 0.78};
+const Stroke kNoEdge{{}, 0, 1, {}};
+constexpr std::size_t kMaxValueCurves = 6;  // the fitted values beside a panel of at most this many curves
 
+double frame_height(std::size_t panels) { return panels == 1 ? 400 : 320; }
+
+double page_height(std::size_t panels) {
+  const double n = static_cast<double>(panels);
+  return kTop + n * (kPanelHead + frame_height(panels) + kPanelFoot) + (n - 1) * kPanelGap + kBottom;
+}
+
+// A panel's plot area on the page, and the data -> page mapping.
 struct Frame {
-  double x0 = kLeft, x1 = kWidth - kRight, y0 = kTop, y1 = kHeight - kBottom;
-  int dx0 = 0, dx1 = 1, dy0 = 0, dy1 = 1;  // decades shown
-  double px(double tau) const { return x0 + (std::log10(tau) - dx0) / (dx1 - dx0) * (x1 - x0); }
-  double py(double s) const { return y1 - (std::log10(s) - dy0) / (dy1 - dy0) * (y1 - y0); }
-  bool has_tau(double tau) const { return std::log10(tau) >= dx0 && std::log10(tau) <= dx1; }
+  double x0, y0, x1, y1;
+  const LogAxis& x;
+  const LogAxis& y;
+  double px(double tau) const { return x0 + x.frac(tau) * (x1 - x0); }
+  double py(double s) const { return y1 - y.frac(s) * (y1 - y0); }
+  Pt at(double tau, double s) const { return {px(tau), py(s)}; }
 };
 
-bool usable(const fusion::allan::Point& p) {
-  return p.tau_s > 0 && p.value > 0 && std::isfinite(p.value) && std::isfinite(p.tau_s);
+TextStyle style(double size, Rgb colour, Anchor anchor = Anchor::Start, bool bold = false) {
+  TextStyle t;
+  t.size = size, t.colour = colour, t.anchor = anchor, t.bold = bold;
+  return t;
 }
 
-// Whole decades around the data, at least one each way.
-bool frame_for(std::span<const AdevCurve> curves, Frame& f) {
-  double tmin = INFINITY, tmax = 0, smin = INFINITY, smax = 0;
-  for (const auto& c : curves)
-    for (const auto& p : c.points)
-      if (usable(p)) {
-        tmin = std::min(tmin, p.tau_s), tmax = std::max(tmax, p.tau_s);
-        smin = std::min(smin, p.value), smax = std::max(smax, p.value);
-      }
-  if (!(tmax > 0)) return false;
-  f.dx0 = static_cast<int>(std::floor(std::log10(tmin) + 1e-9));
-  f.dx1 = std::max(f.dx0 + 1, static_cast<int>(std::ceil(std::log10(tmax) - 1e-9)));
-  f.dy0 = static_cast<int>(std::floor(std::log10(smin) + 1e-9));
-  f.dy1 = std::max(f.dy0 + 1, static_cast<int>(std::ceil(std::log10(smax) - 1e-9)));
-  return true;
-}
-
-void set_color(cairo_t* cr, Rgb c, double alpha = 1) { cairo_set_source_rgba(cr, c.r, c.g, c.b, alpha); }
-
-void text_at(cairo_t* cr, double x, double y, const std::string& s, double size, double align = 0,
-             bool bold = false) {
-  cairo_select_font_face(cr, kFont, CAIRO_FONT_SLANT_NORMAL,
-                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, size);
-  cairo_text_extents_t e;
-  cairo_text_extents(cr, s.c_str(), &e);
-  cairo_move_to(cr, x - align * e.x_advance, y);
-  cairo_show_text(cr, s.c_str());
-}
-
-double text_width(cairo_t* cr, const std::string& s, double size) {
-  cairo_select_font_face(cr, kFont, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, size);
-  cairo_text_extents_t e;
-  cairo_text_extents(cr, s.c_str(), &e);
-  return e.x_advance;
-}
-
-// "10" with a raised exponent; align 0 left, 0.5 centre, 1 right of x.
-void pow10_label(cairo_t* cr, double x, double y, int exponent, double align) {
-  const std::string base = "10", exp = std::to_string(exponent);
-  const double w = text_width(cr, base, 12) + text_width(cr, exp, 9) + 1;
-  const double left = x - align * w;
-  text_at(cr, left, y, base, 12);
-  text_at(cr, left + text_width(cr, base, 12) + 1, y - 5.5, exp, 9);
+void line(Canvas& cv, Pt a, Pt b, const Stroke& s) {
+  const Pt p[] = {a, b};
+  cv.polyline(p, s);
 }
 
 std::string sci(double v) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3e", v);
+  std::snprintf(buf, sizeof buf, "%.3g", v);
   return buf;
 }
 
-void draw_grid(cairo_t* cr, const Frame& f) {
-  cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_rectangle(cr, f.x0, f.y0, f.x1 - f.x0, f.y1 - f.y0);
-  cairo_fill(cr);
-  cairo_set_line_width(cr, 0.6);
-  cairo_set_source_rgb(cr, 0.92, 0.92, 0.92);
-  for (int d = f.dx0; d < f.dx1; ++d)
-    for (int k = 2; k <= 9; ++k) {
-      const double x = f.px(k * std::pow(10.0, d));
-      cairo_move_to(cr, x, f.y0), cairo_line_to(cr, x, f.y1);
-    }
-  for (int d = f.dy0; d < f.dy1; ++d)
-    for (int k = 2; k <= 9; ++k) {
-      const double y = f.py(k * std::pow(10.0, d));
-      cairo_move_to(cr, f.x0, y), cairo_line_to(cr, f.x1, y);
-    }
-  cairo_stroke(cr);
-  cairo_set_line_width(cr, 0.9);
-  cairo_set_source_rgb(cr, 0.76, 0.76, 0.76);
-  for (int d = f.dx0; d <= f.dx1; ++d) {
-    const double x = f.px(std::pow(10.0, d));
-    cairo_move_to(cr, x, f.y0), cairo_line_to(cr, x, f.y1);
+void draw_grid_and_axes(Canvas& cv, const Frame& f, const PanelPlan& p) {
+  cv.begin_group("grid");
+  for (const bool major : {false, true}) {
+    const Stroke s{major ? kMajorGrid : kMinorGrid, major ? 0.9 : 0.6, 1, {}};
+    for (const auto& t : f.x.ticks)
+      if (t.major == major) line(cv, {f.px(t.value), f.y0}, {f.px(t.value), f.y1}, s);
+    for (const auto& t : f.y.ticks)
+      if (t.major == major) line(cv, {f.x0, f.py(t.value)}, {f.x1, f.py(t.value)}, s);
   }
-  for (int d = f.dy0; d <= f.dy1; ++d) {
-    const double y = f.py(std::pow(10.0, d));
-    cairo_move_to(cr, f.x0, y), cairo_line_to(cr, f.x1, y);
+  cv.end_group();
+  cv.begin_group("axes");
+  const Stroke tick{kAxisInk, 0.8, 1, {}};
+  for (const auto& t : f.x.ticks) {
+    const double x = f.px(t.value), len = t.major ? 6 : 3.5;
+    line(cv, {x, f.y1}, {x, f.y1 - len}, tick);
+    line(cv, {x, f.y0}, {x, f.y0 + len}, tick);
+    if (!t.label.empty()) cv.text({x, f.y1 + 17}, t.label, style(11, kInk, Anchor::Middle));
   }
-  cairo_stroke(cr);
-  // tau = 1 s, where N is read.
-  if (f.has_tau(1.0)) {
-    const double dash[] = {2, 3};
-    cairo_set_dash(cr, dash, 2, 0);
-    cairo_set_source_rgb(cr, 0.45, 0.45, 0.45);
-    cairo_set_line_width(cr, 0.8);
-    cairo_move_to(cr, f.px(1), f.y0), cairo_line_to(cr, f.px(1), f.y1);
-    cairo_stroke(cr);
-    cairo_set_dash(cr, nullptr, 0, 0);
+  for (const auto& t : f.y.ticks) {
+    const double y = f.py(t.value), len = t.major ? 6 : 3.5;
+    line(cv, {f.x0, y}, {f.x0 + len, y}, tick);
+    line(cv, {f.x1, y}, {f.x1 - len, y}, tick);
+    if (!t.label.empty()) cv.text({f.x0 - 7, y + 4}, t.label, style(11, kInk, Anchor::End));
   }
-  cairo_set_source_rgb(cr, 0.2, 0.2, 0.2);
-  cairo_set_line_width(cr, 1.0);
-  cairo_rectangle(cr, f.x0, f.y0, f.x1 - f.x0, f.y1 - f.y0);
-  cairo_stroke(cr);
-  for (int d = f.dx0; d <= f.dx1; ++d) pow10_label(cr, f.px(std::pow(10.0, d)), f.y1 + 18, d, 0.5);
-  for (int d = f.dy0; d <= f.dy1; ++d) pow10_label(cr, f.x0 - 7, f.py(std::pow(10.0, d)) + 4, d, 1);
+  const Pt border[] = {{f.x0, f.y0}, {f.x1, f.y0}, {f.x1, f.y1}, {f.x0, f.y1}, {f.x0, f.y0}};
+  cv.polyline(border, {kAxisInk, 1.0, 1, {}});
+  cv.text({(f.x0 + f.x1) / 2, f.y1 + 42}, "\u03c4 (s)", style(12.5, kInk, Anchor::Middle));
+  TextStyle vertical = style(12.5, kInk, Anchor::Middle);
+  vertical.vertical = true;
+  cv.text({f.x0 - 58, (f.y0 + f.y1) / 2}, p.y_label, vertical);
+  cv.end_group();
 }
 
-void draw_axis_titles(cairo_t* cr, const Frame& f, const std::string& unit) {
-  cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
-  text_at(cr, (f.x0 + f.x1) / 2, f.y1 + 44, "averaging time \u03c4 (s)", 13, 0.5);
-  cairo_save(cr);
-  cairo_translate(cr, f.x0 - 62, (f.y0 + f.y1) / 2);
-  cairo_rotate(cr, -M_PI / 2);
-  const std::string label = "Allan deviation \u03c3(\u03c4)" + (unit.empty() ? "" : " (" + unit + ")");
-  text_at(cr, 0, 0, label, 13, 0.5);
-  cairo_restore(cr);
-}
-
-void draw_curve(cairo_t* cr, const Frame& f, const AdevCurve& c, Rgb color) {
-  const double ta = std::pow(10.0, f.dx0), tb = std::pow(10.0, f.dx1);
-  cairo_save(cr);
-  cairo_rectangle(cr, f.x0, f.y0, f.x1 - f.x0, f.y1 - f.y0);
-  cairo_clip(cr);
-  if (c.fit.N_found) {
-    const double dash[] = {7, 4};
-    cairo_set_dash(cr, dash, 2, 0);
-    cairo_set_line_width(cr, 1.3);
-    set_color(cr, color, 0.85);
-    cairo_move_to(cr, f.px(ta), f.py(c.fit.N / std::sqrt(ta)));
-    cairo_line_to(cr, f.px(tb), f.py(c.fit.N / std::sqrt(tb)));
-    cairo_stroke(cr);
+void draw_curves(Canvas& cv, const Frame& f, const PanelPlan& p, std::span<const AdevCurve> curves) {
+  cv.begin_group("curves", {}, plot::Rect{f.x0, f.y0, f.x1 - f.x0, f.y1 - f.y0});
+  // The fits under the data.
+  cv.begin_group("fits");
+  for (const CurvePlan& c : p.curves) {
+    const auto& fit = curves[c.curve].fit;
+    const Stroke s{c.line.colour, 1.0, 0.6, {7, 3, 0.1, 3}};
+    if (c.n_line) line(cv, f.at(c.n_from, fit.N / std::sqrt(c.n_from)), f.at(c.n_to, fit.N / std::sqrt(c.n_to)), s);
+    if (c.k_line)
+      line(cv, f.at(c.k_from, fit.K * std::sqrt(c.k_from / 3)), f.at(c.k_to, fit.K * std::sqrt(c.k_to / 3)), s);
   }
-  if (c.fit.K_found) {
-    const double dash[] = {1.5, 3.5};
-    cairo_set_dash(cr, dash, 2, 0);
-    cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
-    cairo_set_line_width(cr, 1.5);
-    set_color(cr, color, 0.85);
-    cairo_move_to(cr, f.px(ta), f.py(c.fit.K * std::sqrt(ta / 3)));
-    cairo_line_to(cr, f.px(tb), f.py(c.fit.K * std::sqrt(tb / 3)));
-    cairo_stroke(cr);
-    cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
-  }
-  cairo_set_dash(cr, nullptr, 0, 0);
-  set_color(cr, color);
-  cairo_set_line_width(cr, 1.9);
-  cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
-  bool first = true;
-  std::size_t shown = 0;
-  for (const auto& p : c.points) {
-    if (!usable(p)) continue;
-    ++shown;
-    if (first) cairo_move_to(cr, f.px(p.tau_s), f.py(p.value));
-    else cairo_line_to(cr, f.px(p.tau_s), f.py(p.value));
-    first = false;
-  }
-  cairo_stroke(cr);
-  // Markers only where they stay apart (octave / decade grids); hollow where
-  // too few clusters stand behind the point for the fits to use it.
-  if (shown <= 80)
-    for (const auto& p : c.points) {
-      if (!usable(p)) continue;
-      const double n = static_cast<double>(p.terms + 2 * p.m - 1);
-      cairo_new_sub_path(cr);
-      if (n / static_cast<double>(p.m) >= fusion::allan::kMinFitClusters) {
-        cairo_arc(cr, f.px(p.tau_s), f.py(p.value), 2.7, 0, 2 * M_PI);
-        cairo_fill(cr);
-      } else {
-        cairo_arc(cr, f.px(p.tau_s), f.py(p.value), 3.0, 0, 2 * M_PI);
-        cairo_set_source_rgb(cr, 1, 1, 1);
-        cairo_fill_preserve(cr);
-        set_color(cr, color);
-        cairo_set_line_width(cr, 1.3);
-        cairo_stroke(cr);
-      }
+  cv.end_group();
+  for (const CurvePlan& c : p.curves) {
+    const AdevCurve& curve = curves[c.curve];
+    cv.begin_group("curve", curve.name);
+    std::vector<Pt> pts;
+    for (const auto& q : curve.points)
+      if (q.tau_s > 0 && q.value > 0 && std::isfinite(q.tau_s) && std::isfinite(q.value))
+        pts.push_back(f.at(q.tau_s, q.value));
+    cv.polyline(pts, c.line);
+    const double r = c.line.width > 2 ? 3.1 : 2.7;
+    for (const auto& m : c.marks) {
+      const auto& q = curve.points[m.point];
+      if (m.hollow) cv.marker(c.marker, f.at(q.tau_s, q.value), r, kWhite, {c.line.colour, 1.2, 1, {}});
+      else cv.marker(c.marker, f.at(q.tau_s, q.value), r, c.line.colour, kNoEdge);
     }
-  if (c.fit.N_found && f.has_tau(1.0)) {
-    const double x = f.px(1), y = f.py(c.fit.N), r = 6;
-    cairo_move_to(cr, x, y - r), cairo_line_to(cr, x + r, y), cairo_line_to(cr, x, y + r);
-    cairo_line_to(cr, x - r, y), cairo_close_path(cr);
-    set_color(cr, color);
-    cairo_fill_preserve(cr);
-    cairo_set_source_rgb(cr, 1, 1, 1);
-    cairo_set_line_width(cr, 1.2);
-    cairo_stroke(cr);
+    cv.end_group();
   }
-  cairo_restore(cr);
-}
-
-void draw_legend(cairo_t* cr, const Frame& f, std::span<const AdevCurve> curves) {
-  const double x = f.x1 + 18;
-  double y = f.y0 + 8;
-  const bool full = curves.size() <= 7;  // room for the fitted values
-  for (std::size_t i = 0; i < curves.size(); ++i) {
-    const AdevCurve& c = curves[i];
-    const Rgb color = kPalette[i % std::size(kPalette)];
-    set_color(cr, color);
-    cairo_set_line_width(cr, 2.4);
-    cairo_move_to(cr, x, y - 4), cairo_line_to(cr, x + 22, y - 4);
-    cairo_stroke(cr);
-    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    text_at(cr, x + 30, y, c.name, 12.5, 0, true);
-    y += 16;
-    if (full) {
-      const std::string uk = !c.unit_per_s.empty() ? c.unit_per_s : c.unit + "/s";
-      const auto value = [](bool found, double v) { return std::string(found ? "= " : "< ") + sci(v); };
-      cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
-      text_at(cr, x + 30, y, "N " + value(c.fit.N_found, c.fit.N) + " " + c.unit + "/\u221aHz", 10.5);
-      y += 14;
-      text_at(cr, x + 30, y, "K " + value(c.fit.K_found, c.fit.K) + " " + uk + "/\u221aHz", 10.5);
-      y += 14;
-      text_at(cr, x + 30, y, "B = " + sci(c.fit.B) + " " + c.unit, 10.5);
-      y += 20;
+  cv.end_group();
+  // N and B on top of every curve, unclipped (they are inside the frame).
+  for (const CurvePlan& c : p.curves) {
+    const AdevCurve& curve = curves[c.curve];
+    if (c.n_mark) {
+      cv.begin_group("n-mark", curve.name);
+      cv.marker(Marker::Diamond, f.at(1.0, curve.fit.N), 4.2, c.line.colour, {kWhite, 1.0, 1, {}});
+      cv.end_group();
+    }
+    if (c.b_mark) {
+      cv.begin_group("b-mark", curve.name);
+      const Pt at = f.at(c.b_tau, c.b_adev);
+      cv.marker(Marker::Star, at, 4.6, c.line.colour, {kWhite, 0.9, 1, {}});
+      // Below and to the right, unless that leaves the frame.
+      const bool left = at.x > f.x1 - 18, above = at.y > f.y1 - 16;
+      cv.text({at.x + (left ? -7 : 7), at.y + (above ? -7 : 14)}, "B",
+              style(10.5, c.line.colour, left ? Anchor::End : Anchor::Start, true));
+      cv.end_group();
     }
   }
-  // Key to the line styles, in neutral grey.
-  y = std::max(y + 6, f.y1 - 74);
-  const Rgb grey = {0.35, 0.35, 0.35};
-  set_color(cr, grey);
-  cairo_set_line_width(cr, 1.9);
-  cairo_move_to(cr, x, y - 4), cairo_line_to(cr, x + 22, y - 4);
-  cairo_stroke(cr);
-  text_at(cr, x + 30, y, "measured (overlapping)", 10.5);
-  y += 16;
-  cairo_new_sub_path(cr);
-  cairo_arc(cr, x + 11, y - 4, 3.0, 0, 2 * M_PI);
-  cairo_set_line_width(cr, 1.3);
-  cairo_stroke(cr);
-  text_at(cr, x + 30, y,
-          "< " + std::to_string(static_cast<int>(fusion::allan::kMinFitClusters)) + " clusters, not fitted", 10.5);
-  y += 16;
-  const double dash[] = {7, 4};
-  cairo_set_dash(cr, dash, 2, 0);
-  cairo_set_line_width(cr, 1.3);
-  cairo_move_to(cr, x, y - 4), cairo_line_to(cr, x + 22, y - 4);
-  cairo_stroke(cr);
-  cairo_set_dash(cr, nullptr, 0, 0);
-  text_at(cr, x + 30, y, "\u2212\u00bd fit, \u25c6 N at \u03c4 = 1 s", 10.5);
-  y += 16;
-  const double dot[] = {1.5, 3.5};
-  cairo_set_dash(cr, dot, 2, 0);
-  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
-  cairo_set_line_width(cr, 1.5);
-  cairo_move_to(cr, x, y - 4), cairo_line_to(cr, x + 22, y - 4);
-  cairo_stroke(cr);
-  cairo_set_dash(cr, nullptr, 0, 0);
-  cairo_set_line_cap(cr, CAIRO_LINE_CAP_BUTT);
-  text_at(cr, x + 30, y, "+\u00bd fit (K, at \u03c4 = 3 s)", 10.5);
 }
 
-void draw(cairo_t* cr, std::span<const AdevCurve> curves, const Frame& f, const std::string& subtitle) {
-  cairo_set_source_rgb(cr, 0.97, 0.97, 0.965);
-  cairo_paint(cr);
-  cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-  text_at(cr, f.x0, 30, "Overlapping Allan deviation", 17, 0, true);
-  cairo_set_source_rgb(cr, 0.4, 0.4, 0.4);
-  text_at(cr, f.x0, 49, subtitle, 11.5);
-  draw_grid(cr, f);
-  // One unit on the axis title when every curve shares it.
-  std::string unit = curves.empty() ? "" : curves[0].unit;
-  for (const auto& c : curves)
-    if (c.unit != unit) unit.clear();
-  draw_axis_titles(cr, f, unit);
-  for (std::size_t i = 0; i < curves.size(); ++i)
-    draw_curve(cr, f, curves[i], kPalette[i % std::size(kPalette)]);
-  draw_legend(cr, f, curves);
+// Beside the panel: the legend, then the fitted values when there is room.
+void draw_legend(Canvas& cv, const Frame& f, const PanelPlan& p, std::span<const AdevCurve> curves) {
+  const double x = f.x1 + 18, bottom = f.y1 + kPanelFoot - 6;
+  double y = f.y0 + 12;
+  cv.begin_group("legend");
+  for (const LegendEntry& e : p.legend) {
+    cv.begin_group("legend-entry", e.label);
+    if (e.line) line(cv, {x, y - 4}, {x + 28, y - 4}, *e.line);
+    if (e.marker) {
+      if (e.hollow) cv.marker(*e.marker, {x + 14, y - 4}, 2.9, kWhite, {e.marker_colour, 1.2, 1, {}});
+      else cv.marker(*e.marker, {x + 14, y - 4}, e.kind == LegendEntry::Kind::BiasInstability ? 4.6 : 2.9,
+                     e.marker_colour, kNoEdge);
+    }
+    const bool heading = !e.line && !e.marker;  // the one sensor, its axes told by colour
+    cv.text({heading ? x : x + 36, y}, e.label, style(11, kInk, Anchor::Start, heading));
+    cv.end_group();
+    y += 17;
+  }
+  cv.end_group();
+  if (p.curves.size() > kMaxValueCurves) return;
+  const std::string& u = curves[p.curves.front().curve].unit;
+  const std::string& us = curves[p.curves.front().curve].unit_per_s;
+  const double need = 16 + (u.empty() ? 14 : 28) + 28.0 * static_cast<double>(p.curves.size());
+  if (y + need > bottom) return;
+  cv.begin_group("values");
+  y += 12;
+  if (u.empty()) {
+    cv.text({x, y}, "fitted N, B, K", style(10, kSoftInk)), y += 14;
+  } else {
+    cv.text({x, y}, "N in " + u + "/\u221aHz, B in " + u + ",", style(10, kSoftInk)), y += 14;
+    cv.text({x, y}, "K in " + (us.empty() ? u + "/s" : us) + "/\u221aHz", style(10, kSoftInk)), y += 14;
+  }
+  for (const CurvePlan& c : p.curves) {
+    const AdevCurve& curve = curves[c.curve];
+    const auto& fit = curve.fit;
+    const auto value = [](bool found, double v) { return found ? sci(v) : v > 0 ? "< " + sci(v) : "\u2013"; };
+    y += 14;
+    cv.text({x, y}, curve.name, style(10.5, c.line.colour, Anchor::Start, true));
+    y += 14;
+    cv.text({x + 8, y},
+            "N " + value(fit.N_found, fit.N) + "   B " + value(fit.B > 0, fit.B) + "   K " + value(fit.K_found, fit.K),
+            style(10, kSoftInk));
+  }
+  cv.end_group();
+}
+
+void draw(Canvas& cv, const AdevLayout& layout, std::span<const AdevCurve> curves, const std::string& subtitle) {
+  cv.text({kLeft, 30}, "Overlapping Allan deviation", style(17, kInk, Anchor::Start, true));
+  cv.text({kLeft, 50}, subtitle, style(11.5, kSoftInk));
+  const double fh = frame_height(layout.panels.size());
+  double top = kTop;
+  for (const PanelPlan& p : layout.panels) {
+    const Frame f{kLeft, top + kPanelHead, kWidth - kRight, top + kPanelHead + fh, layout.x, p.y};
+    cv.begin_group("panel", p.unit.empty() ? "no unit" : p.unit);
+    cv.text({f.x0, f.y0 - 10}, p.title, style(13, kInk, Anchor::Start, true));
+    cv.fill_rect({f.x0, f.y0, f.x1 - f.x0, f.y1 - f.y0}, kWhite);
+    draw_grid_and_axes(cv, f, p);
+    draw_curves(cv, f, p, curves);
+    draw_legend(cv, f, p, curves);
+    cv.end_group();
+    top += kPanelHead + fh + kPanelFoot + kPanelGap;
+  }
 }
 
 }  // namespace
@@ -310,44 +227,26 @@ std::optional<PlotFormat> plot_format_for(const std::string& path) {
   return std::nullopt;
 }
 
-namespace {
-
-// Cairo's stream writer: the bytes go into a string.
-cairo_status_t append_bytes(void* closure, const unsigned char* data, unsigned int length) {
-  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
-  return CAIRO_STATUS_SUCCESS;
-}
-
-}  // namespace
-
 bool render_adev_plot(PlotFormat format, std::span<const AdevCurve> curves, const std::string& subtitle,
-                      std::string& bytes, std::string* err) {
+                      std::string& bytes, std::string* err, const PlotFonts& fonts) {
   bytes.clear();
-  Frame f;
-  if (!frame_for(curves, f)) {
+  const auto layout = layout_adev_plot(curves);
+  if (!layout) {
     *err = "nothing to plot (no positive Allan deviation)";
     return false;
   }
-  cairo_surface_t* surface =
-      format == PlotFormat::Svg
-          ? cairo_svg_surface_create_for_stream(append_bytes, &bytes, kWidth, kHeight)
-          : cairo_image_surface_create(CAIRO_FORMAT_ARGB32, static_cast<int>(kWidth * kPngScale),
-                                       static_cast<int>(kHeight * kPngScale));
-  cairo_t* cr = cairo_create(surface);
-  if (format == PlotFormat::Png) cairo_scale(cr, kPngScale, kPngScale);
-  draw(cr, curves, f, subtitle);
-  cairo_status_t status = cairo_status(cr);
-  cairo_destroy(cr);
-  if (status == CAIRO_STATUS_SUCCESS && format == PlotFormat::Png)
-    status = cairo_surface_write_to_png_stream(surface, append_bytes, &bytes);
-  cairo_surface_finish(surface);
-  if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface);
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS) {
-    *err = std::string("cannot draw the plot: ") + cairo_status_to_string(status);
-    return false;
+  const double height = page_height(layout->panels.size());
+  if (format == PlotFormat::Svg) {
+    plot::SvgCanvas cv(kWidth, height, kPage);
+    draw(cv, *layout, curves, subtitle);
+    bytes = cv.finish();
+    return true;
   }
-  return true;
+  plot::TextRasterizer text;
+  if (!text.open(fonts.regular, fonts.bold, err)) return false;
+  plot::RasterCanvas cv(kWidth, height, kPngScale, kPage, text);
+  draw(cv, *layout, curves, subtitle);
+  return plot::encode_png(cv.rgb(), cv.width_px(), cv.height_px(), bytes, err);
 }
 
 }  // namespace imufuse::tools

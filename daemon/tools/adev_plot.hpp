@@ -1,7 +1,11 @@
-// The Allan deviation plot of `imufuse allan --plot`: log-log, one curve per
-// column with its fitted -1/2 line and N marked at tau = 1 s. Cairo, SVG or
-// PNG chosen by the file name. Drawn into memory: the caller writes the
-// bytes out with the command's other outputs, all or none.
+// The Allan deviation plot of `imufuse allan --plot`: one log-log panel per
+// quantity (gyro in rad/s, accel in m/s², columns without a unit), the
+// fitted -1/2 and +1/2 lines, N marked at tau = 1 s and B at the flat
+// minimum it is read from. SVG or PNG, chosen by the file name, from one
+// layout (adev_layout.hpp) drawn on one canvas interface (plot_canvas.hpp):
+// SVG text of our own, or a raster with FreeType text written by libpng. No
+// X11 anywhere. Drawn into memory: the caller writes the bytes out with the
+// command's other outputs, all or none.
 #pragma once
 
 #include <optional>
@@ -22,13 +26,20 @@ struct AdevCurve {
   std::string name;
   std::vector<fusion::allan::Point> points;
   fusion::allan::NoiseFit fit;
-  std::string unit;        // of the column ("rad/s"), empty when unknown
+  std::string unit;        // of the column ("rad/s"), empty when unknown: the panel it goes in
   std::string unit_per_s;  // its rate of change ("rad/s\u00b2"), for K
 };
 
+// The PNG's text faces (fonts-dejavu-core). SVG names the family and needs no file.
+struct PlotFonts {
+  std::string regular = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  std::string bold = "/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf";
+};
+
 // Draws the plot into `bytes`. `subtitle` goes under the title (file, rate,
-// grid). Returns false with a one-line reason in *err.
+// grid). Returns false with a one-line reason in *err (nothing to plot; for
+// PNG, a font file that is missing).
 bool render_adev_plot(PlotFormat format, std::span<const AdevCurve> curves, const std::string& subtitle,
-                      std::string& bytes, std::string* err);
+                      std::string& bytes, std::string* err, const PlotFonts& fonts = {});
 
 }  // namespace imufuse::tools

@@ -62,6 +62,7 @@ bool is_default_column(const std::string& name) {
 std::pair<std::string, std::string> units_of(const std::string& name) {
   if (name.rfind("gyro", 0) == 0) return {"rad/s", "rad/s\u00b2"};
   if (name.rfind("accel", 0) == 0) return {"m/s\u00b2", "m/s\u00b3"};
+  if (name.rfind("temp", 0) == 0) return {"\u00b0C", "\u00b0C/s"};
   return {};
 }
 
