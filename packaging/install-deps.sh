@@ -1,9 +1,10 @@
 #!/bin/sh
 # Installs every package needed to build and test imufuse on Debian 12.
-# The last line is for the guest of the real-kernel tests (tests/vm/): qemu, the
-# guest's busybox, and what builds its two out-of-tree modules against the
-# kernel headers that tests/vm/build-guest.sh downloads into the build tree;
-# clang and its runtime build the libFuzzer targets (tests/fuzz/).
+# qemu-system-x86 … gcc-12 are for the guest of the real-kernel tests (tests/vm/):
+# qemu, the guest's busybox, and what builds its two out-of-tree modules against
+# the kernel headers that tests/vm/build-guest.sh downloads into the build tree;
+# clang and its runtime build the libFuzzer targets (tests/fuzz/); debootstrap
+# and systemd-container make and boot the container of packaging.debs.nspawn.
 # Idempotent: prints nothing and touches nothing when all are present.
 set -eu
 

@@ -5,8 +5,8 @@
 #   as the imufuse user on a temporary socket and mirror; query it with the
 #   installed `imufuse status`; build a C client against libimufuse-dev with
 #   `pkg-config --cflags imufuse` and read one binary frame; then purge and show
-#   that nothing of the packages is left but the system user and its groups. Before the purge, systemd_pid1.sh
-#   boots systemd as PID 1 in a namespace and checks socket activation.
+#   that nothing of the packages is left but the system user and its groups.
+#   The units under a real systemd: nspawn_test.sh (packaging.debs.nspawn).
 # The machine ends as it started, also when a check fails: the EXIT trap stops
 # the daemon, purges the packages, removes the account and any group the
 # installation created, and the end compares /etc/passwd, group, shadow,
@@ -229,15 +229,6 @@ if [ "$status" -eq 0 ] && [ ! -e "$run/imufused.sock" ] && [ ! -e "$run/iio" ]; 
 else
   bad "SIGTERM: exit $status; left: $(ls "$run")"
 fi
-
-# --- socket activation under systemd as PID 1 (systemd_pid1.sh) -----------------------------
-status=0
-timeout 120 bash "$src/tests/packaging/systemd_pid1.sh" || status=$?
-case $status in
-  0) ok "socket activation under systemd as PID 1: every check above passed" ;;
-  77) echo "(socket activation under systemd as PID 1 skipped)" ;;
-  *) bad "socket activation under systemd as PID 1 (exit $status)" ;;
-esac
 
 # --- purge -------------------------------------------------------------------------------
 # System users stay on purge (Debian practice): the account, both groups, their ids and a
