@@ -22,9 +22,12 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-// The housekeeping tick wakes the I/O thread only as often as its fastest
-// duty needs: the mirror, half the watchdog interval, or 10 Hz.
+// Housekeeping (the watchdog, the rate, STATUS=, the mirror) runs as often as
+// its fastest duty needs: the mirror, a quarter of the watchdog interval, or
+// 10 Hz. It rides on the samples' wake-ups (drain()); its timer only stands
+// by, this often, and takes over when no samples come.
 constexpr auto kMaxTick = std::chrono::milliseconds(100);
+constexpr auto kStandbyTick = std::chrono::seconds(1);
 
 // The bandwidth a tuning gives with every sensor in (what status reports
 // when the user fixed Q instead).
@@ -157,6 +160,9 @@ void Daemon::drain() {
     notifier_.ready(status_line());
     log_info("ready: first fused sample at t = %.3f s", static_cast<double>(latest_.fused.t_ns) * 1e-9);
   }
+  // After the samples are out. A timer of its own would cost a wake-up and
+  // two timerfd_settime calls per tick.
+  if (const auto now = Clock::now(); now >= next_housekeeping_) housekeeping(now);
 }
 
 std::string Daemon::status_line() const {
@@ -170,8 +176,43 @@ std::string Daemon::status_line() const {
   return s.str();
 }
 
+std::chrono::milliseconds Daemon::housekeeping_period() const {
+  auto tick = std::chrono::duration_cast<std::chrono::milliseconds>(
+      std::chrono::duration<double>(1.0 / config_.mirror.rate_hz));
+  if (!mirror_ || tick > kMaxTick) tick = kMaxTick;
+  if (const auto wd = notifier_.watchdog_interval(); wd.count() > 0)
+    tick = std::min(tick, std::chrono::duration_cast<std::chrono::milliseconds>(wd / 4));
+  return std::max(tick, std::chrono::milliseconds(1));
+}
+
 void Daemon::on_tick() {
   const auto now = Clock::now();
+  const auto period = housekeeping_period();
+  // Overdue: no sample came to do it, so this timer does, at the period,
+  // until one does again. Otherwise it stands by; a quarter of the watchdog
+  // interval at most, so that pings go on when cycles run but their reads
+  // fail (no samples, no drain()).
+  const bool overdue = now >= next_housekeeping_;
+  if (overdue) housekeeping(now);
+  auto wait = std::chrono::duration_cast<Clock::duration>(period);
+  if (!overdue) {
+    std::chrono::milliseconds standby = kStandbyTick;
+    if (const auto wd = notifier_.watchdog_interval(); wd.count() > 0)
+      standby = std::min(standby, std::chrono::duration_cast<std::chrono::milliseconds>(wd / 4));
+    wait = std::max(next_housekeeping_ - now, std::chrono::duration_cast<Clock::duration>(standby));
+  }
+  tick_.expires_after(wait);
+  tick_.async_wait([this](boost::system::error_code ec) {
+    if (!ec) on_tick();
+  });
+}
+
+void Daemon::housekeeping(Clock::time_point now) {
+  // On a fixed schedule, so that the mirror keeps its rate whatever the
+  // samples' spacing; after a gap, from now.
+  const auto period = std::chrono::duration_cast<Clock::duration>(housekeeping_period());
+  next_housekeeping_ += period;
+  if (next_housekeeping_ <= now) next_housekeeping_ = now + period;
   // Watchdog: only while the acquisition thread makes progress.
   const auto wd = notifier_.watchdog_interval();
   if (wd.count() > 0 && now - last_watchdog_ >= wd / 2 - wd / 20) {
@@ -195,7 +236,7 @@ void Daemon::on_tick() {
     last_status_line_ = std::move(line);
     last_status_ = now;
   }
-  // (A tick may come a little early: allow 5 % so the mirror keeps its rate.)
+  // (Housekeeping may come a little early: allow 5 % so the mirror keeps its rate.)
   if (mirror_ && now - last_mirror_ >= std::chrono::duration<double>(0.95 / config_.mirror.rate_hz)) {
     auto req = mirror_->poll_writes(settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz, config_.rate_hz);
     codec::SetCommand set;
@@ -213,14 +254,6 @@ void Daemon::on_tick() {
     if (have_latest_) mirror_->update(latest_);
     last_mirror_ = now;
   }
-  auto tick = std::chrono::duration_cast<std::chrono::milliseconds>(
-      std::chrono::duration<double>(1.0 / config_.mirror.rate_hz));
-  if (!mirror_ || tick > kMaxTick) tick = kMaxTick;
-  if (wd.count() > 0) tick = std::min(tick, std::chrono::duration_cast<std::chrono::milliseconds>(wd / 4));
-  tick_.expires_after(std::max(tick, std::chrono::milliseconds(1)));
-  tick_.async_wait([this](boost::system::error_code ec) {
-    if (!ec) on_tick();
-  });
 }
 
 // The filter's rule at this daemon's rate.

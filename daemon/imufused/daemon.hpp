@@ -55,7 +55,9 @@ class Daemon final : public SessionHost {
   void arm_wakeup();
   void setup_io_thread();
   void drain();
-  void on_tick();
+  void on_tick();  // the housekeeping timer
+  void housekeeping(std::chrono::steady_clock::time_point now);
+  std::chrono::milliseconds housekeeping_period() const;
   void reload();
   void stop(int signal);
   std::string status_line() const;
@@ -88,6 +90,7 @@ class Daemon final : public SessionHost {
   // Tuning as the user set it (the pipeline's copy lives in the RT thread).
   fusion::FilterTuning gyro_tuning_{}, accel_tuning_{};
   std::chrono::steady_clock::time_point started_, last_mirror_, last_watchdog_, last_status_;
+  std::chrono::steady_clock::time_point next_housekeeping_{};  // due now, at the start
   std::uint64_t watchdog_cycles_ = 0;
   // The published rate, measured over the last status period.
   std::uint64_t rate_count_ = 0;

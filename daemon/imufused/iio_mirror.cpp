@@ -1,10 +1,12 @@
 #include "iio_mirror.hpp"
 
 #include <fcntl.h>
+#include <limits.h>
 #include <sys/inotify.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -52,12 +54,26 @@ constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_
 
 // What a device's watch reports: anything in it removed or moved away, or the
 // directory itself. (A rename over an existing file, which is how we write,
-// is reported as a move of our dot file, which notice_removals() skips.)
+// is reported as a move of our dot file, which notice_events() skips.)
 constexpr std::uint32_t kDeviceEvents = IN_DELETE | IN_MOVED_FROM | IN_DELETE_SELF | IN_MOVE_SELF | IN_ONLYDIR;
 constexpr std::uint32_t kRootEvents = IN_DELETE_SELF | IN_MOVE_SELF | IN_ONLYDIR;
+// The fused device's watch also reports writes, for its bandwidth files:
+// written in place (open, write, close) or replaced (a rename over it).
+constexpr std::uint32_t kWriteEvents = IN_MODIFY | IN_CLOSE_WRITE | IN_MOVED_TO;
+// An update's own events (one or two per value) fit many times over.
+constexpr std::size_t kEventBufBytes = 64 * 1024;
 // Polls a repair waits while removals go on (rm -rf takes a moment), so that
 // one removal is one repair and one line.
 constexpr int kMaxRepairWait = 10;
+// Descriptors replace() may hold before they are closed together.
+constexpr std::size_t kMaxUnclosed = 64;
+
+// Runs `f` when the scope ends, however it ends.
+template <class F>
+struct AtExit {
+  F f;
+  ~AtExit() { f(); }
+};
 
 // Without /proc: a round trip through umask(), which another thread creating
 // a file in between would feel.
@@ -108,7 +124,22 @@ IioMirror::IioMirror(std::string root, const config::DaemonConfig& config)
 
 IioMirror::~IioMirror() { close_dirs(); }
 
+void IioMirror::close_written() {
+  if (unclosed_.empty()) return;
+  std::sort(unclosed_.begin(), unclosed_.end());
+  for (std::size_t i = 0, j; i < unclosed_.size(); i = j) {
+    // unclosed_[i..j) are consecutive numbers, all ours: one call closes them.
+    for (j = i + 1; j < unclosed_.size() && unclosed_[j] == unclosed_[j - 1] + 1;) ++j;
+    const auto first = static_cast<unsigned>(unclosed_[i]), last = static_cast<unsigned>(unclosed_[j - 1]);
+    if (close_range_works_ && ::close_range(first, last, 0) == 0) continue;
+    close_range_works_ = false;  // ENOSYS (Linux before 5.9) or a filter without it: it closed nothing
+    for (std::size_t k = i; k < j; ++k) ::close(unclosed_[k]);
+  }
+  unclosed_.clear();
+}
+
 void IioMirror::close_dirs() {
+  close_written();
   for (Device& d : devices_)
     if (d.fd >= 0) {
       ::close(d.fd);
@@ -138,9 +169,11 @@ bool IioMirror::replace(Device& d, const char* attr, std::string_view text) {
     else failed(d, attr, "write");
     return false;
   }
+  if (unclosed_.size() >= kMaxUnclosed) close_written();
+  unclosed_.push_back(fd);  // closed with the others at the end of the update
   if (mode & umask_) ::fchmod(fd, mode);  // the mode is the ABI's, not the umask's
+  // All of the text goes in before the file has its name, and nothing after.
   const ssize_t n = ::write(fd, text.data(), text.size());
-  ::close(fd);
   if (n != static_cast<ssize_t>(text.size()) || ::renameat(d.fd, tmp, d.fd, attr) != 0) {
     failed(d, attr, "replace");
     ::unlinkat(d.fd, tmp, 0);
@@ -173,6 +206,7 @@ void IioMirror::write_changed(Device& d, RawValue v, std::string_view text) {
 }
 
 void IioMirror::create(const std::vector<SensorInfo>& sensors, double gyro_bw, double accel_bw) {
+  const AtExit done{[this] { close_written(); }};
   std::error_code ec;
   fs::create_directories(root_, ec);
   if (ec) throw std::runtime_error("mirror.path: cannot create " + root_ + ": " + ec.message());
@@ -183,6 +217,8 @@ void IioMirror::create(const std::vector<SensorInfo>& sensors, double gyro_bw, d
   written_gyro_bw_ = micro(gyro_bw) + "\n";
   written_accel_bw_ = micro(accel_bw) + "\n";
   inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  gyro_bw_written_ = accel_bw_written_ = false;
+  if (inotify_fd_ >= 0) event_buf_.resize(kEventBufBytes);
   if (inotify_fd_ < 0)
     log_warning("mirror: no inotify (%s): files removed under the daemon come back only when next rewritten",
                 std::strerror(errno));
@@ -201,6 +237,10 @@ void IioMirror::create(const std::vector<SensorInfo>& sensors, double gyro_bw, d
 }
 
 void IioMirror::open_device(Device& d) {
+  // First, so that the directory's descriptor, held for good, takes a low
+  // number and not one between those of the files an update makes (which
+  // would split their close_range into two).
+  close_written();
   if (d.fd >= 0) ::close(d.fd);
   d.fd = ::open(d.path.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   d.raw_text = {};  // a new directory holds none of them
@@ -210,7 +250,8 @@ void IioMirror::open_device(Device& d) {
 void IioMirror::watch(Device& d) {
   if (inotify_fd_ < 0) return;
   if (d.watch >= 0) ::inotify_rm_watch(inotify_fd_, d.watch);  // gone already if the directory is
-  d.watch = ::inotify_add_watch(inotify_fd_, d.path.c_str(), kDeviceEvents);
+  const bool fused = &d == &devices_.front();
+  d.watch = ::inotify_add_watch(inotify_fd_, d.path.c_str(), kDeviceEvents | (fused ? kWriteEvents : 0));
 }
 
 int IioMirror::write_constants(std::size_t index, bool only_missing) {
@@ -256,27 +297,44 @@ int IioMirror::write_constants(std::size_t index, bool only_missing) {
   return written;
 }
 
-void IioMirror::notice_removals() {
+void IioMirror::notice_events() {
   if (inotify_fd_ < 0) return;
-  alignas(inotify_event) char buf[4096];
-  bool any = false;
-  for (ssize_t n; (n = ::read(inotify_fd_, buf, sizeof buf)) > 0;) {
-    for (const char* p = buf; p < buf + n;) {
+  constexpr std::size_t kLargestEvent = sizeof(inotify_event) + NAME_MAX + 1;
+  const int fused_watch = devices_.empty() ? -1 : devices_.front().watch;
+  bool removal = false;
+  for (;;) {
+    const ssize_t n = ::read(inotify_fd_, event_buf_.data(), event_buf_.size());
+    if (n <= 0) break;
+    for (const char* p = event_buf_.data(); p < event_buf_.data() + n;) {
       const auto* e = reinterpret_cast<const inotify_event*>(p);
       p += sizeof(inotify_event) + e->len;
-      if (e->mask & IN_IGNORED) continue;                // a watch went with its directory
-      if (e->len > 0 && e->name[0] == '.') continue;     // our own temporary files
-      any = true;
+      if (e->mask & IN_Q_OVERFLOW) {  // events were lost: assume the worst of each kind
+        removal = gyro_bw_written_ = accel_bw_written_ = true;
+        for (Device& d : devices_) d.removed = true;
+        continue;
+      }
+      if (e->mask & IN_IGNORED) continue;             // a watch went with its directory
+      if (e->len > 0 && e->name[0] == '.') continue;  // our own temporary files
+      if (e->mask & kWriteEvents) {  // only the fused device's watch asks for these
+        if (e->wd == fused_watch && e->len > 0) {
+          gyro_bw_written_ |= std::strcmp(e->name, kGyroBwAttr) == 0;
+          accel_bw_written_ |= std::strcmp(e->name, kAccelBwAttr) == 0;
+        }
+        continue;
+      }
+      removal = true;
       for (Device& d : devices_)
-        if (e->wd == d.watch || e->wd == root_watch_ || (e->mask & IN_Q_OVERFLOW)) d.removed = true;
+        if (e->wd == d.watch || e->wd == root_watch_) d.removed = true;
     }
+    // Room left for the largest event: the queue was empty. (Else read on.)
+    if (static_cast<std::size_t>(n) + kLargestEvent <= event_buf_.size()) break;
   }
-  if (any) ++removals_waiting_;
+  if (removal) ++removals_waiting_;
   else removals_waiting_ = 0;
 }
 
 void IioMirror::repair() {
-  notice_removals();
+  notice_events();
   // While removals go on, wait for them to end (a few polls at most).
   if (removals_waiting_ > 0 && removals_waiting_ < kMaxRepairWait) return;
   removals_waiting_ = 0;
@@ -312,6 +370,7 @@ void IioMirror::repair() {
 
 void IioMirror::set_bandwidths(double gyro_hz, double accel_hz) {
   if (devices_.empty()) return;
+  const AtExit done{[this] { close_written(); }};
   written_gyro_bw_ = micro(gyro_hz) + "\n";
   written_accel_bw_ = micro(accel_hz) + "\n";
   write(devices_[0], kGyroBwAttr, micro(gyro_hz));
@@ -320,6 +379,7 @@ void IioMirror::set_bandwidths(double gyro_hz, double accel_hz) {
 
 void IioMirror::update(const OutputSample& o) {
   if (devices_.empty()) return;
+  const AtExit done{[this] { close_written(); }};
   auto lsb = [](double v, double scale) { return std::llround(v / scale); };
   Device& fused = devices_[0];
   if (!fused.removed) {  // else put back first, at the next poll_writes()
@@ -365,11 +425,15 @@ std::optional<std::string> IioMirror::read_attr(const Device& d, const char* att
 IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_accel, double rate_hz) {
   Request r;
   if (devices_.empty()) return r;
+  const AtExit done{[this] { close_written(); }};
   repair();
   Device& dev0 = devices_[0];
   if (dev0.removed) return r;
-  auto check = [&](const char* attr, std::string& written, bool& empty_seen, double current,
+  auto check = [&](const char* attr, std::string& written, bool& written_to, bool& empty_seen, double current,
                    std::optional<double>& out) {
+    // Only a file someone wrote to since the last poll, or one found empty
+    // then, can hold a request. Without inotify, every poll reads.
+    if (inotify_fd_ >= 0 && !std::exchange(written_to, false) && !empty_seen) return;
     const std::optional<std::string> read = read_attr(dev0, attr);
     if (!read) {  // removed under us: not a write to reject; put back at the next poll
       dev0.removed = true;
@@ -395,8 +459,8 @@ IioMirror::Request IioMirror::poll_writes(double current_gyro, double current_ac
     out = v;
     written = micro(v) + "\n";
   };
-  check(kGyroBwAttr, written_gyro_bw_, gyro_bw_empty_, current_gyro, r.gyro_bandwidth_hz);
-  check(kAccelBwAttr, written_accel_bw_, accel_bw_empty_, current_accel, r.accel_bandwidth_hz);
+  check(kGyroBwAttr, written_gyro_bw_, gyro_bw_written_, gyro_bw_empty_, current_gyro, r.gyro_bandwidth_hz);
+  check(kAccelBwAttr, written_accel_bw_, accel_bw_written_, accel_bw_empty_, current_accel, r.accel_bandwidth_hz);
   return r;
 }
 

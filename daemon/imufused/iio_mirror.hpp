@@ -5,17 +5,28 @@
 // (write, then rename), so a reader never sees a torn value.
 //
 // The mirror runs on the I/O thread at 10 Hz with 7 values per device, so it
-// is written to be cheap in system calls: every directory is held open and
-// reached with openat/renameat (no path walk per file), a value whose text has
-// not changed is not rewritten, and fchmod is called only when the umask
-// would take bits the file needs.
+// is written to be cheap in system calls. A changed value costs three: openat
+// of a new file, write, renameat over the old one. That is the least a
+// replacement can cost (a new inode, its text, its name), and the new inode
+// is what keeps readers whole: nothing is ever written to a file after it has
+// a public name, so a reader's open file holds the old value or the new one,
+// never a mix. (A pwrite into the public file would not: a read(2) of a
+// tmpfs or ext4 file is not atomic against a write(2) to it, even of the same
+// length.) The rest is shared: every directory is held open and reached with
+// openat/renameat (no path walk per file), the new files' descriptors are
+// closed together at the end of an update (close_range(2) over each run of
+// consecutive numbers, one call in the usual case), a value whose text has not
+// changed is not rewritten, fchmod is called only when the umask would take
+// bits the file needs, and the writable bandwidth files are read only when
+// inotify says someone wrote to them.
 //
 // The directory is this daemon's alone: the constructor claims it (PathLock),
 // and a second daemon on it exits 78 without touching it. Files removed under
 // the daemon (rm -rf of a device, or of the whole tree) are put back at the
 // next update, with one line in the log: inotify reports removals and moves
-// by anyone else (our own renames are of dot files), which costs one read(2)
-// per update when nothing happened.
+// by anyone else (our own renames are of dot files), and writes to the
+// bandwidth files. Its queue is read once per update, in one read(2) of a
+// buffer large enough for an update's own events.
 #pragma once
 
 #include <sys/types.h>
@@ -95,6 +106,8 @@ class IioMirror {
   // Replaces the file of `v` with `text` (newline included) unless it holds it already.
   void write_changed(Device& d, RawValue v, std::string_view text);
   bool replace(Device& d, const char* attr, std::string_view text);
+  // Closes the descriptors of the files replace() made (see the top comment).
+  void close_written();
   void failed(Device& d, const char* attr, const char* what);
   // The file's text, or nullopt when it does not exist.
   std::optional<std::string> read_attr(const Device& d, const char* attr) const;
@@ -103,7 +116,9 @@ class IioMirror {
   int write_constants(std::size_t index, bool only_missing);
   void open_device(Device& d);
   void watch(Device& d);
-  void notice_removals();
+  // Reads what inotify queued: removals and moves mark their device removed,
+  // a write to a bandwidth file marks that file to be read at this poll.
+  void notice_events();
   void repair();
   void close_dirs();
 
@@ -116,6 +131,10 @@ class IioMirror {
   mode_t umask_ = 022;
   bool created_ = false;
   bool gyro_bw_empty_ = false, accel_bw_empty_ = false;  // that file was empty at the last poll
+  bool gyro_bw_written_ = false, accel_bw_written_ = false;  // inotify saw a write to it since the last poll
+  std::vector<int> unclosed_;       // descriptors of files replace() made this update
+  bool close_range_works_ = true;   // false after ENOSYS/EPERM: close() one by one
+  std::vector<char> event_buf_;     // for notice_events(), allocated once
   int inotify_fd_ = -1;  // -1: no inotify; removals are then noticed when a write fails
   int root_watch_ = -1;
   int removals_waiting_ = 0;  // polls the repair has waited for a removal still going on

@@ -22,14 +22,28 @@ endforeach()
 # above, so that they build into it and not as reports of their own.
 if(TARGET report_daemon)
   target_sources(report_daemon PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/child_process.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/options.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/proc_stats.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/report_util.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/stream_clients.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/stream_clients.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/syscall_count.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/wakeup_floor.cpp)
   target_include_directories(report_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon)
 endif()
 
-# report_daemon runs the real daemon binary.
+# report_daemon runs the real daemon binary, and the wake-up floor beside it.
 if(TARGET report_daemon AND TARGET imufused)
   target_compile_definitions(report_daemon PRIVATE IMUFUSED_BIN="$<TARGET_FILE:imufused>")
   add_dependencies(report_daemon imufused)
+endif()
+if(TARGET report_daemon AND TARGET report_wakeup_floor)
+  target_compile_definitions(report_daemon PRIVATE WAKEUP_FLOOR_BIN="$<TARGET_FILE:report_wakeup_floor>")
+  add_dependencies(report_daemon report_wakeup_floor)
+endif()
+
+# report_allan_io times the real imufuse binary against wc -l.
+if(TARGET report_allan_io AND TARGET imufuse)
+  target_compile_definitions(report_allan_io PRIVATE IMUFUSE_BIN="$<TARGET_FILE:imufuse>")
+  add_dependencies(report_allan_io imufuse)
 endif()

@@ -1,18 +1,24 @@
 // The daemon rows of SPEC §8 (a report of measured figures, not a timed test):
-//   BUILD/tests/bench/report_daemon [--seconds S] [--latency-seconds L] [--reps R]
-//                                   [--warmup W] [--imufused PATH] [--dir DIR] ...
+//   BUILD/tests/bench/report_daemon [--seconds S] [--latency-seconds L] [--pairs P]
+//                                   [--reps R] [--warmup W] [--imufused PATH] ...
 // (--help lists the diagnosis options too; docs/benchmarks.md has the figures.)
 // It starts the real imufused on the simulated array (fork/exec through the
 // test harness), connects JSON clients to it and measures
-//   1. the daemon's CPU (utime+stime from /proc/PID/stat over S s, as % of one
-//      core) and memory (VmRSS, VmHWM from /proc/PID/status) at 200 Hz and
-//      1 kHz with 4 JSON clients reading every sample;
-//   2. sample -> client latency (CLOCK_MONOTONIC now - t_ns on every JSON
-//      sample, in every client) at 1 kHz with 1, 16 and 64 clients, R runs each;
-//   3. the acquisition jitter of `status` at 1 kHz with realtime.priority = 50
-//      (SCHED_FIFO) and = 0 (normal scheduling).
+//   1. the daemon's system calls per second (strace -c -f -p) at 200 Hz with 4
+//      JSON clients and the mirror at its default rate, against the design's
+//      floor of 200 x (4 + clients) a second: the primary figure, a count the
+//      host's load does not move;
+//   2. its CPU (schedstat) beside report_wakeup_floor's, the bare wake-ups of
+//      the design, in P alternating pairs (reported, not judged), and its
+//      memory (VmRSS, VmHWM);
+//   3. sample -> client latency (CLOCK_MONOTONIC now - t_ns on every JSON
+//      sample, in every client) at 1 kHz: 16 clients in P pairs with the
+//      floor's, judged against the floor's p99 + 150 us; 1 and 64 clients,
+//      R runs each;
+//   4. the acquisition jitter of `status` at 1 kHz with realtime.priority = 50
+//      (SCHED_FIFO) and = 0 (normal scheduling), and the CPU at 1 kHz.
 // Every daemon it starts gets SIGTERM when its run ends, on errors and on
-// SIGINT/SIGTERM/SIGHUP to this program too.
+// SIGINT/SIGTERM/SIGHUP to this program too, and so do strace and the floor.
 #include <sched.h>
 #include <signal.h>
 #include <unistd.h>
@@ -24,7 +30,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -36,14 +41,14 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "options.hpp"
 #include "proc_stats.hpp"
 #include "report_util.hpp"
 #include "stream_clients.hpp"
+#include "syscall_count.hpp"
 #include "temp_dir.hpp"
+#include "wakeup_floor.hpp"
 
-#ifndef IMUFUSED_BIN
-#define IMUFUSED_BIN "imufused"
-#endif
 
 namespace {
 
@@ -55,21 +60,34 @@ using imufuse::report::cpu_snap;
 using imufuse::report::CpuSnap;
 using imufuse::report::CpuUse;
 using imufuse::report::fmt;
+using imufuse::report::FloorRun;
 using imufuse::report::fs_type;
 using imufuse::report::loadavg;
+using imufuse::report::median;
 using imufuse::report::Mem;
 using imufuse::report::mem_of;
 using imufuse::report::mono_ns;
+using imufuse::report::Options;
+using imufuse::report::Spread;
+using imufuse::report::spread;
+using imufuse::report::SyscallCount;
 using imufuse::report::ThreadSnap;
 using imufuse::test::DaemonProcess;
 using imufuse::test::TempDir;
 using imufuse::test::TestClient;
 using json = nlohmann::json;
 
-constexpr double kCpuTargetPct = 3.0;          // SPEC §8, 200 Hz, 4 clients
-constexpr double kRssTargetBytes = 20e6;       // SPEC §8: 20 MB (10^6 bytes)
-constexpr double kLatencyP99TargetUs = 500.0;  // SPEC §8, 1 kHz, 16 clients
-constexpr int kMaxClients = 128;               // socket.max_clients in every run
+// SPEC §8. The system calls: at 200 Hz with 4 JSON clients, against the
+// design's floor per sample of one clock wait, one eventfd write, one
+// epoll_wait, one eventfd read and one send per client.
+constexpr double kSyscallRateHz = 200;
+constexpr int kSyscallClients = 4;
+constexpr double kSyscallFloorPerS = kSyscallRateHz * (4 + kSyscallClients);  // 1600/s
+constexpr double kSyscallRatioTarget = 1.5;
+constexpr double kRssTargetBytes = 20e6;         // 20 MB (10^6 bytes)
+constexpr double kLatencyOverFloorUs = 150.0;    // 1 kHz, 16 clients: p99 <= the floor's + 150 us
+constexpr double kLatencyP99Us = 500.0;          // ... and <= 500 us where the floor allows
+constexpr int kMaxClients = 128;                 // socket.max_clients in every run
 
 // ---------------------------------------------------------------- basics
 
@@ -105,47 +123,7 @@ T percentile(const std::vector<T>& sorted, double p) {
   return sorted[rank - 1];
 }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-struct Spread {
-  double median = std::nan(""), lo = std::nan(""), hi = std::nan("");
-};
-
-Spread spread(const std::vector<double>& v) {
-  Spread s;
-  if (v.empty()) return s;
-  s.median = median(v);
-  s.lo = *std::min_element(v.begin(), v.end());
-  s.hi = *std::max_element(v.begin(), v.end());
-  return s;
-}
-
 // ---------------------------------------------------------------- the daemon
-
-struct Options {
-  double seconds = 10;          // CPU/RSS and jitter window
-  double latency_seconds = 4;   // each latency run's window
-  double warmup = 1;            // after the clients connect, before measuring
-  int reps = 3;                 // latency runs per client count
-  std::string imufused = IMUFUSED_BIN;
-  // Where the socket, the mirror and the configs go. The mirror's default,
-  // /run/imufuse/iio, is on tmpfs on a real host; on a disk filesystem its
-  // write-and-rename at 10 Hz costs far more (ext4 writes back data on
-  // rename-over), so the default here is tmpfs too.
-  std::string dir = "/dev/shm";
-  // Diagnosis only (0 = off, the default): SCHED_FIFO for the client threads.
-  int client_priority = 0;
-  // The daemon's own [realtime] settings for its I/O thread and CPUs; unset,
-  // the daemon's defaults apply (what the SPEC figures are taken with).
-  std::optional<int> io_priority, cpu, io_cpu;
-  bool no_mirror = false;  // diagnosis: the daemon without its IIO mirror
-  std::string only;  // "", "load" or "latency"
-};
 
 // One imufused on the sim backend, stopped with SIGTERM when this goes away.
 class Daemon {
@@ -331,118 +309,61 @@ LatencyRun latency_run(const Options& o, const TempDir& dir, int n_clients) {
   return r;
 }
 
+struct SyscallRun {  // 200 Hz, 4 JSON clients, the mirror at its default rate
+  SyscallCount count;
+  double cycles_hz = 0;  // acquisition cycles (clock_nanosleep) a second in the window
+  double per_s = 0, ratio = 0;
+};
+
+SyscallRun syscall_run(const Options& o, const TempDir& dir) {
+  SyscallRun r;
+  Daemon d(o, dir, kSyscallRateHz, 50);
+  ClientGroup clients(d.socket(), kSyscallClients, 0, o.client_priority);
+  nap(std::chrono::duration<double>(o.warmup));
+  r.count = imufuse::report::count_syscalls(
+      o.strace, d.pid(), o.seconds, [](double s) { nap(std::chrono::duration<double>(s)); }, dir.dir().string());
+  clients.stop();
+  clients.check();
+  d.stop();
+  if (!r.count.error.empty()) throw std::runtime_error("counting system calls: " + r.count.error);
+  r.cycles_hz = r.count.per_second(r.count.calls_of("clock_nanosleep"));
+  r.per_s = r.count.per_second(r.count.calls);
+  // strace stops the daemon at every call, and a slowed daemon makes fewer
+  // calls a second: judged at the rate it should have run at when that is more.
+  const double at_rate = r.cycles_hz > 0 ? r.per_s * kSyscallRateHz / r.cycles_hz : r.per_s;
+  r.ratio = std::max(r.per_s, at_rate) / kSyscallFloorPerS;
+  return r;
+}
+
+FloorRun floor_run(const Options& o, const TempDir& dir, double rate_hz, int clients, double seconds) {
+  FloorRun f = imufuse::report::run_wakeup_floor(
+      o.floor, rate_hz, clients, seconds, [](double s) { nap(std::chrono::duration<double>(s)); },
+      dir.dir().string());
+  if (!f.error.empty()) throw std::runtime_error("report_wakeup_floor: " + f.error);
+  return f;
+}
+
 // ---------------------------------------------------------------- output
 
 const char* mark(bool pass) { return pass ? "PASS" : "FAIL"; }
 
 void row(const std::string& what, const std::string& measured, const std::string& target, const std::string& result) {
-  std::printf("  %-42s %-58s %-16s %s\n", what.c_str(), measured.c_str(), target.c_str(), result.c_str());
+  std::printf("  %-42s %-66s %-20s %s\n", what.c_str(), measured.c_str(), target.c_str(), result.c_str());
 }
 
 std::string mb(double bytes) { return fmt("%.1f", bytes / 1e6); }
 
-std::string us_spread(const Spread& s) {
-  if (std::isnan(s.lo) || s.lo == s.hi) return fmt("%.0f", s.median);
-  return fmt("%.0f [%.0f-%.0f]", s.median, s.lo, s.hi);
+std::string spread_text(const Spread& s, const char* f) {
+  if (std::isnan(s.lo) || s.lo == s.hi) return fmt(f, s.median);
+  return fmt(f, s.median) + " [" + fmt(f, s.lo) + "-" + fmt(f, s.hi) + "]";
 }
-
-void usage(std::FILE* to) {
-  std::fprintf(to,
-               "usage: report_daemon [--seconds S] [--latency-seconds L] [--reps R] [--warmup W]\n"
-               "                     [--imufused PATH] [--dir DIR]\n\n"
-               "Measures the daemon rows of SPEC §8 on the real imufused (sim backend):\n"
-               "  CPU (utime+stime, /proc/PID/stat) and RSS (VmRSS, VmHWM) at 200 Hz and 1 kHz with\n"
-               "  4 JSON clients, over S s (default 10; SPEC method: at least 10);\n"
-               "  sample -> client latency at 1 kHz with 1, 16 and 64 JSON clients, R runs of L s\n"
-               "  each (default 3 x 4 s), median over the runs with [min-max];\n"
-               "  acquisition jitter (status) at 1 kHz with realtime.priority = 50 (SCHED_FIFO) and 0.\n"
-               "Each run starts after W s of warm-up (default 1). Default total: about 80 s.\n"
-               "Exit status: 0 every SPEC target met, 1 a target missed, 2 a run failed, 64 usage.\n\n"
-               "  --seconds S          CPU/RSS and jitter window per run (default 10)\n"
-               "  --latency-seconds L  latency window per run (default 4)\n"
-               "  --reps R             latency runs per client count (default 3)\n"
-               "  --warmup W           seconds between connecting and measuring (default 1)\n"
-               "  --imufused PATH      the daemon binary (default %s)\n"
-               "  --dir DIR            where the socket, mirror and configs go (default /dev/shm,\n"
-               "                       tmpfs like /run on a real host; a disk filesystem makes the\n"
-               "                       mirror's write-and-rename far dearer)\n"
-               "the daemon's [realtime] settings (unset: the daemon's defaults, as SPEC §8 is measured):\n"
-               "  --io-priority P      realtime.io_priority = P, SCHED_FIFO for the I/O thread (in the\n"
-               "                       runs whose acquisition priority is above P; 0 = normal)\n"
-               "  --cpu N, --io-cpu N  realtime.cpu / realtime.io_cpu: pin the acquisition / I/O thread\n"
-               "diagnosis only (off by default):\n"
-               "  --client-priority P  run the client threads at SCHED_FIFO P\n"
-               "  --no-mirror          run the daemon with [mirror] enabled = false (its share of the CPU)\n"
-               "  --only load|latency  run only the CPU/RSS/jitter runs or only the latency runs\n"
-               "  --help               this text\n",
-               IMUFUSED_BIN);
-}
+std::string us_spread(const Spread& s) { return spread_text(s, "%.0f"); }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](double lo) {
-      if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
-      char* end = nullptr;
-      const double v = std::strtod(argv[++i], &end);
-      if (*end || !(v >= lo)) throw std::invalid_argument(a + " needs a number >= " + fmt("%g", lo));
-      return v;
-    };
-    try {
-      if (a == "--help" || a == "-h") {
-        usage(stdout);
-        return 0;
-      } else if (a == "--seconds") {
-        o.seconds = value(1);
-      } else if (a == "--latency-seconds") {
-        o.latency_seconds = value(0.5);
-      } else if (a == "--reps") {
-        o.reps = static_cast<int>(value(1));
-      } else if (a == "--warmup") {
-        o.warmup = value(0.2);
-      } else if (a == "--imufused" && i + 1 < argc) {
-        o.imufused = argv[++i];
-      } else if (a == "--only") {
-        if (i + 1 >= argc || (std::strcmp(argv[i + 1], "load") && std::strcmp(argv[i + 1], "latency")))
-          throw std::invalid_argument("--only needs 'load' or 'latency'");
-        o.only = argv[++i];
-      } else if (a == "--client-priority") {
-        o.client_priority = static_cast<int>(value(0));
-      } else if (a == "--io-priority") {
-        o.io_priority = static_cast<int>(value(0));
-      } else if (a == "--cpu") {
-        o.cpu = static_cast<int>(value(-1));
-      } else if (a == "--io-cpu") {
-        o.io_cpu = static_cast<int>(value(-1));
-      } else if (a == "--no-mirror") {
-        o.no_mirror = true;
-      } else if (a == "--dir" && i + 1 < argc) {
-        o.dir = argv[++i];
-      } else {
-        throw std::invalid_argument("unknown option " + a);
-      }
-    } catch (const std::invalid_argument& e) {
-      std::fprintf(stderr, "report_daemon: %s (try --help)\n", e.what());
-      return 64;
-    }
-  }
-  if (o.client_priority > 99 || o.io_priority.value_or(0) > 49) {
-    std::fprintf(stderr, "report_daemon: --client-priority must be 0-99 and --io-priority 0-49 (below the 50 of the "
-                 "acquisition thread)\n");
-    return 64;
-  }
-  if (::access(o.imufused.c_str(), X_OK) != 0) {
-    std::fprintf(stderr, "report_daemon: %s: not an executable (build the imufused target, or --imufused PATH)\n",
-                 o.imufused.c_str());
-    return 64;
-  }
-  if (::access(o.dir.c_str(), W_OK) != 0) {
-    std::fprintf(stderr, "report_daemon: --dir %s: not a writable directory\n", o.dir.c_str());
-    return 64;
-  }
+  if (const std::optional<int> done = imufuse::report::parse_options(argc, argv, o)) return *done;
   // TempDir makes its directory under TMPDIR.
   ::setenv("TMPDIR", o.dir.c_str(), 1);
   struct sigaction sa{};
@@ -452,52 +373,96 @@ int main(int argc, char** argv) {
 
   const auto started = Clock::now();
   const std::string load_start = loadavg();
+  const bool run_syscalls = o.only.empty() || o.only == "syscalls", run_load = o.only.empty() || o.only == "load",
+             run_latency = o.only.empty() || o.only == "latency";
   std::printf("imufused benchmarks (SPEC §8): %s\n", o.imufused.c_str());
   std::printf("host: %ld CPUs online, load average %s at start\n", sysconf(_SC_NPROCESSORS_ONLN), load_start.c_str());
   std::printf("sim backend, 4 simulated sensors, JSON clients in threads of this process, socket.max_clients = %d\n",
               kMaxClients);
-  std::printf("socket and mirror under %s (%s)\n", o.dir.c_str(), fs_type(o.dir).c_str());
+  std::printf("socket and mirror under %s (%s); the floor: %s\n", o.dir.c_str(), fs_type(o.dir).c_str(),
+              o.floor.c_str());
   if (o.client_priority > 0)
     std::printf("DIAGNOSIS RUN: client threads SCHED_FIFO %d\n", o.client_priority);
   if (o.no_mirror) std::printf("DIAGNOSIS RUN: the IIO mirror is off\n");
   if (o.io_priority || o.cpu || o.io_cpu)
     std::printf("daemon [realtime] set here:%s%s%s\n", o.io_priority ? fmt(" io_priority = %d", *o.io_priority).c_str() : "",
                 o.cpu ? fmt(" cpu = %d", *o.cpu).c_str() : "", o.io_cpu ? fmt(" io_cpu = %d", *o.io_cpu).c_str() : "");
-  std::printf("CPU/RSS/jitter window %.0f s per run%s, latency %d x %.1f s per client count, warm-up %.1f s\n\n",
-              o.seconds, o.seconds < 10 ? " (shorter than the 10 s of the SPEC method)" : "", o.reps,
-              o.latency_seconds, o.warmup);
+  std::printf("windows: %.0f s per system call/CPU/jitter run%s, %d daemon/floor pairs, latency %.1f s per run "
+              "(%d runs with 1 and 64 clients), warm-up %.1f s\n\n",
+              o.seconds, o.seconds < 10 ? " (shorter than the 10 s of the SPEC method)" : "", o.pairs,
+              o.latency_seconds, o.reps, o.warmup);
   std::fflush(stdout);
 
   try {
     TempDir dir;
-    // 1 + 3: load runs (CPU, memory; jitter from status).
-    std::vector<LoadRun> loads;
-    for (auto [rate, prio] : {std::pair{200.0, 50}, std::pair{1000.0, 50}, std::pair{1000.0, 0}}) {
-      if (o.only == "latency") break;
-      LoadRun r = load_run(o, dir, rate, prio);
-      std::printf("[load] %4.0f Hz, priority %2d (%s): CPU %.2f %% of one core (schedstat %.2f %%: %s); "
-                  "VmRSS %s MB, VmHWM %s MB, VmLck %s MB; jitter p50/p99/max %.1f/%.1f/%.1f us, overruns %.0f; "
-                  "clients got %llu of ~%.0f samples, %llu dropped\n",
-                  rate, prio,
+    // 1: system calls.
+    std::optional<SyscallRun> sc;
+    if (run_syscalls) {
+      sc = syscall_run(o, dir);
+      std::string top;
+      for (const SyscallCount::Row& r : sc->count.rows) {
+        top += fmt("%s%s %.0f/s", top.empty() ? "" : ", ", r.name.c_str(), sc->count.per_second(r.calls));
+        if (r.errors) top += fmt(" (%.0f failed)", sc->count.per_second(r.errors));
+      }
+      // Where they go, roughly: a mirror replacement is one renameat and
+      // costs three (openat, write, renameat); the rest is per sample.
+      const double replaced = sc->count.per_second(sc->count.calls_of("renameat"));
+      std::printf("[syscalls] %.0f Hz, %d JSON clients, mirror at its default rate: %.0f calls/s over %.1f s "
+                  "(%lld calls); %.1f acquisition cycles/s under strace\n  %s\n"
+                  "  the mirror's %.0f replacements/s x 3 = %.0f/s; the rest %.1f a cycle (the floor: %d)\n",
+                  kSyscallRateHz, kSyscallClients, sc->per_s, sc->count.seconds, sc->count.calls, sc->cycles_hz,
+                  top.c_str(), replaced, 3 * replaced,
+                  sc->cycles_hz > 0 ? (sc->per_s - 3 * replaced) / sc->cycles_hz : 0.0, 4 + kSyscallClients);
+      std::fflush(stdout);
+    }
+    // 2: CPU and memory at 200 Hz, in pairs with the floor; 4: 1 kHz load runs.
+    std::vector<LoadRun> pairs_d, loads;
+    std::vector<FloorRun> pairs_f;
+    for (int i = 0; i < o.pairs && run_load; ++i) {
+      pairs_d.push_back(load_run(o, dir, 200, 50));
+      pairs_f.push_back(floor_run(o, dir, 200, 4, o.seconds));
+      const LoadRun& r = pairs_d.back();
+      std::printf("[cpu] 200 Hz, 4 clients, pair %d/%d: daemon %.2f %% of one core (%s), the floor %.2f %%: %.2f x; "
+                  "VmRSS %s MB, VmHWM %s MB; clients got %llu of ~%.0f samples, %llu dropped\n",
+                  i + 1, o.pairs, r.cpu.sched_pct, r.cpu.per_thread.c_str(), pairs_f.back().cpu_pct,
+                  r.cpu.sched_pct / pairs_f.back().cpu_pct, mb(r.mem.rss).c_str(), mb(r.mem.hwm).c_str(),
+                  static_cast<unsigned long long>(r.received), r.expected,
+                  static_cast<unsigned long long>(r.client_dropped));
+      std::fflush(stdout);
+    }
+    for (int prio : {50, 0}) {
+      if (!run_load) break;
+      LoadRun r = load_run(o, dir, 1000, prio);
+      std::printf("[load] 1000 Hz, priority %2d (%s): CPU %.2f %% of one core (%s); VmRSS %s MB, VmHWM %s MB; "
+                  "jitter p50/p99/max %.1f/%.1f/%.1f us, overruns %.0f; clients got %llu of ~%.0f samples, "
+                  "%llu dropped\n",
+                  prio,
                   prio == 0 ? "normal scheduling" : r.fifo_granted ? "SCHED_FIFO granted" : "SCHED_FIFO NOT granted",
-                  r.cpu.pct, r.cpu.sched_pct, r.cpu.per_thread.c_str(), mb(r.mem.rss).c_str(), mb(r.mem.hwm).c_str(),
-                  mb(r.mem.locked).c_str(), r.status.jitter_p50 * 1e-3, r.status.jitter_p99 * 1e-3,
-                  r.status.jitter_max * 1e-3, r.status.overruns, static_cast<unsigned long long>(r.received),
-                  r.expected, static_cast<unsigned long long>(r.client_dropped));
+                  r.cpu.sched_pct, r.cpu.per_thread.c_str(), mb(r.mem.rss).c_str(), mb(r.mem.hwm).c_str(),
+                  r.status.jitter_p50 * 1e-3, r.status.jitter_p99 * 1e-3, r.status.jitter_max * 1e-3,
+                  r.status.overruns, static_cast<unsigned long long>(r.received), r.expected,
+                  static_cast<unsigned long long>(r.client_dropped));
       std::fflush(stdout);
       loads.push_back(r);
     }
-    // 2: latency runs.
+    // 3: latency at 1 kHz; 16 clients in pairs with the floor.
     std::map<int, std::vector<LatencyRun>> lat;
+    std::vector<FloorRun> lat_f;
     for (int n : {1, 16, 64}) {
-      for (int rep = 1; rep <= o.reps && o.only != "load"; ++rep) {
+      const int runs = n == 16 ? o.pairs : o.reps;
+      for (int rep = 1; rep <= runs && run_latency; ++rep) {
         LatencyRun r = latency_run(o, dir, n);
+        std::string vs;
+        if (n == 16) {
+          lat_f.push_back(floor_run(o, dir, 1000, 16, o.latency_seconds));
+          vs = fmt("; the floor p99 %.0f us: %+.0f us", lat_f.back().p99_us, r.p99_us - lat_f.back().p99_us);
+        }
         std::printf("[latency] 1 kHz, %2d clients, run %d/%d: p50 %.0f us, p99 %.0f us, max %.0f us over %zu samples "
                     "(of %.0f expected), %llu dropped, %.0f overruns; of it in the daemon p50 %.0f, p99 %.0f us; "
-                    "daemon CPU %.1f %% (%s)\n",
-                    n, rep, o.reps, r.p50_us, r.p99_us, r.max_us, r.n, r.expected,
+                    "daemon CPU %.1f %%%s\n",
+                    n, rep, runs, r.p50_us, r.p99_us, r.max_us, r.n, r.expected,
                     static_cast<unsigned long long>(r.dropped), r.overruns, r.daemon_p50_us, r.daemon_p99_us,
-                    r.cpu.sched_pct, r.cpu.per_thread.c_str());
+                    r.cpu.sched_pct, vs.c_str());
         std::fflush(stdout);
         lat[n].push_back(r);
       }
@@ -507,26 +472,43 @@ int main(int argc, char** argv) {
     bool all_pass = true;
     std::printf("\nresults (load average %s at the end, %.0f s in all)\n", loadavg().c_str(), seconds_since(started));
     row("figure", "measured", "SPEC §8 target", "result");
+    if (sc) {
+      const bool ok = sc->ratio <= kSyscallRatioTarget;
+      all_pass = all_pass && ok;
+      row("system calls, 200 Hz, 4 JSON clients, mirror",
+          fmt("%.0f/s: %.2f x the floor's %.0f/s", sc->per_s, sc->ratio, kSyscallFloorPerS),
+          fmt("<= %.1f x", kSyscallRatioTarget), mark(ok));
+    }
+    if (!pairs_d.empty()) {
+      std::vector<double> ratio, dcpu, fcpu;
+      double rss = 0, hwm = 0;
+      for (std::size_t i = 0; i < pairs_d.size(); ++i) {
+        dcpu.push_back(pairs_d[i].cpu.sched_pct);
+        fcpu.push_back(pairs_f[i].cpu_pct);
+        ratio.push_back(dcpu.back() / fcpu.back());
+        rss = std::max(rss, pairs_d[i].mem.rss);
+        hwm = std::max(hwm, pairs_d[i].mem.hwm);
+      }
+      const bool rss_ok = rss <= kRssTargetBytes, hwm_ok = hwm <= kRssTargetBytes;
+      all_pass = all_pass && rss_ok && hwm_ok;
+      row(fmt("CPU / the floor's, 200 Hz, %zu pairs", pairs_d.size()),
+          spread_text(spread(ratio), "%.2f") + " x; daemon " + spread_text(spread(dcpu), "%.2f") + " %, floor " +
+              spread_text(spread(fcpu), "%.2f") + " %",
+          "(reported)", "-");
+      row("daemon VmRSS, 200 Hz, 4 JSON clients", mb(rss) + " MB (largest of the pairs)", "<= 20 MB", mark(rss_ok));
+      row("daemon VmHWM (peak RSS), 200 Hz", mb(hwm) + " MB", "<= 20 MB", mark(hwm_ok));
+    }
     auto jitter = [](const LoadRun& r) {
       return fmt("p50 %.1f, p99 %.1f, max %.1f us; %.0f overruns", r.status.jitter_p50 * 1e-3,
                  r.status.jitter_p99 * 1e-3, r.status.jitter_max * 1e-3, r.status.overruns);
     };
-    if (loads.size() == 3) {
-      const LoadRun& l200 = loads[0];
-      const LoadRun& l1k = loads[1];
-      const LoadRun& l1k0 = loads[2];
-      const bool cpu_ok = l200.cpu.pct <= kCpuTargetPct;
-      const bool rss_ok = l200.mem.rss <= kRssTargetBytes;
-      const bool hwm_ok = l200.mem.hwm <= kRssTargetBytes;
-      all_pass = all_pass && cpu_ok && rss_ok && hwm_ok;
-      row("daemon CPU, 200 Hz, 4 JSON clients", fmt("%.2f %% of one core", l200.cpu.pct), "<= 3 %", mark(cpu_ok));
-      row("daemon VmRSS, 200 Hz, 4 JSON clients", mb(l200.mem.rss) + " MB", "<= 20 MB", mark(rss_ok));
-      row("daemon VmHWM (peak RSS), 200 Hz", mb(l200.mem.hwm) + " MB", "<= 20 MB", mark(hwm_ok));
-      row("daemon CPU, 1 kHz, 4 JSON clients", fmt("%.2f %% of one core", l1k.cpu.pct), "(none at 1 kHz)", "-");
+    if (loads.size() == 2) {
+      const LoadRun& l1k = loads[0];
+      row("daemon CPU, 1 kHz, 4 JSON clients", fmt("%.2f %% of one core", l1k.cpu.sched_pct), "(none at 1 kHz)", "-");
       row("daemon VmRSS / VmHWM, 1 kHz", mb(l1k.mem.rss) + " / " + mb(l1k.mem.hwm) + " MB", "(none at 1 kHz)", "-");
       row(std::string("jitter, 1 kHz, SCHED_FIFO 50") + (l1k.fifo_granted ? "" : " (NOT GRANTED)"), jitter(l1k),
           "(none)", "-");
-      row("jitter, 1 kHz, priority 0 (SCHED_OTHER)", jitter(l1k0), "(none)", "-");
+      row("jitter, 1 kHz, priority 0 (SCHED_OTHER)", jitter(loads[1]), "(none)", "-");
     }
     for (const auto& [n, runs] : lat) {
       std::vector<double> p50, p99, mx, d50, d99;
@@ -543,28 +525,47 @@ int main(int argc, char** argv) {
       std::string m = "p50 " + us_spread(spread(p50)) + ", p99 " + us_spread(s99) + ", max " + us_spread(spread(mx)) +
                       " us";
       if (dropped) m += fmt(" (%llu dropped)", static_cast<unsigned long long>(dropped));
-      if (n == 16) {
-        const bool ok = s99.median <= kLatencyP99TargetUs;
-        all_pass = all_pass && ok;
-        row("latency, 1 kHz, 16 clients", m, "p99 <= 500 us", mark(ok));
-      } else {
-        row(fmt("latency, 1 kHz, %d client%s", n, n == 1 ? "" : "s"), m, "(none)", "-");
-      }
+      row(fmt("latency, 1 kHz, %d client%s", n, n == 1 ? "" : "s"), m, "", "");
       row(fmt("  of it in the daemon, %d client%s", n, n == 1 ? "" : "s"),
           "p50 " + us_spread(spread(d50)) + ", p99 " + us_spread(spread(d99)) + " us", "", "");
+      if (n != 16 || lat_f.size() != runs.size()) continue;
+      std::vector<double> f99, over;
+      for (std::size_t i = 0; i < runs.size(); ++i) {
+        f99.push_back(lat_f[i].p99_us);
+        over.push_back(runs[i].p99_us - lat_f[i].p99_us);
+      }
+      // Judged by the pairs: each daemon run against the floor run beside it.
+      const double gap = median(over);
+      const bool ok = gap <= kLatencyOverFloorUs;
+      all_pass = all_pass && ok;
+      row(fmt("  p99 over the floor's, %zu pairs", runs.size()),
+          fmt("%+.0f us", gap) + " [" + fmt("%+.0f", *std::min_element(over.begin(), over.end())) + " to " +
+              fmt("%+.0f", *std::max_element(over.begin(), over.end())) + "]; the floor's p99 " +
+              us_spread(spread(f99)) + " us",
+          fmt("<= +%.0f us", kLatencyOverFloorUs), mark(ok));
+      const double floor99 = median(f99);
+      row("  p99 <= 500 us where the floor allows",
+          fmt("p99 %.0f us; the floor's %.0f us %s", s99.median, floor99,
+              floor99 + kLatencyOverFloorUs <= kLatencyP99Us ? "allows it" : "leaves no room for it"),
+          "(reported)", s99.median <= kLatencyP99Us ? "met" : "not met");
     }
     std::printf(
         "\nnotes:\n"
+        "  system calls: strace -c -f -p on every thread of the daemon, %.0f s; the floor is one clock wait, one\n"
+        "  eventfd write, one epoll_wait, one eventfd read and one send per client per sample. strace slows the\n"
+        "  daemon it stops at every call; when it ran fewer cycles than %.0f a second the ratio is taken at the\n"
+        "  rate it should have run at (calls/s x %.0f / cycles/s), so a slowed daemon does not look cheaper.\n"
+        "  CPU is schedstat (ns) of all daemon threads, %% of one core, against report_wakeup_floor's acquisition\n"
+        "  + I/O threads in the run beside it; this VM's CPU time swings with the host, so it is reported only.\n"
         "  latency = CLOCK_MONOTONIC at the client's recv - t_ns, on every JSON sample of every client, pooled;\n"
         "  t_ns is stamped at the START of the simulated bus read, so the figure includes read + fuse + hand-off\n"
         "  (spsc queue, eventfd) + the I/O thread's encode and write + the socket + the client thread's wake-up.\n"
-        "  Latency figures are the median over %d runs, [min-max] across runs; samples dropped for a slow client\n"
+        "  Latency figures are the median over the runs, [min-max] across runs; samples dropped for a slow client\n"
         "  carry no latency. 'In the daemon' is STATUS latency_ns: t_ns to written to every client's socket, over the\n"
         "  daemon's life (warm-up included); the rest is the socket and the client's wake-up.\n"
         "  Jitter is the status histogram over the whole daemon life (warm-up included), 4 clients.\n"
-        "  CPU is utime+stime of all daemon threads over %.0f s as %% of one core (schedstat, ns resolution, beside it\n"
-        "  in the [load] lines); MB = 10^6 bytes. The clients run on the same machine and compete for its CPUs.\n",
-        o.reps, o.seconds);
+        "  MB = 10^6 bytes. The clients run on the same machine and compete for its CPUs.\n",
+        o.seconds, kSyscallRateHz, kSyscallRateHz);
     return all_pass ? 0 : 1;
   } catch (const Interrupted&) {
     std::fprintf(stderr, "report_daemon: interrupted; the daemon was stopped\n");

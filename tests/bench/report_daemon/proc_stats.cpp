@@ -15,13 +15,6 @@ namespace imufuse::report {
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Fields of /proc/PID[/task/TID]/stat after "(comm)": element k is field k + 3.
 std::vector<std::string> stat_fields(const std::string& path, std::string* comm = nullptr) {
   const std::string s = slurp(path);
