@@ -24,6 +24,11 @@ function(imufuse_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
   if(IMUFUSE_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
+    # GCC 12 at -O3 raises false -Wrestrict warnings inside std::string's
+    # operator+ (GCC bug 105329, fixed in 13): shown, but not errors there.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      target_compile_options(${target} PRIVATE -Wno-error=restrict)
+    endif()
   endif()
 endfunction()
 

@@ -47,7 +47,10 @@ std::string stroke_attributes(const Stroke& s) {
   if (s.opacity < 1) a += " stroke-opacity=\"" + num(s.opacity) + "\"";
   if (!s.dash.empty()) {
     a += " stroke-dasharray=\"";
-    for (std::size_t i = 0; i < s.dash.size(); ++i) a += (i ? "," : "") + num(s.dash[i]);
+    for (std::size_t i = 0; i < s.dash.size(); ++i) {
+      if (i) a += ',';
+      a += num(s.dash[i]);
+    }
     a += "\"";
   }
   return a + " stroke-linecap=\"round\" stroke-linejoin=\"round\"";
@@ -75,7 +78,12 @@ void SvgCanvas::polyline(std::span<const Pt> points, const Stroke& stroke) {
   if (points.size() < 2) return;
   indent();
   out_ += "<polyline fill=\"none\"" + stroke_attributes(stroke) + " points=\"";
-  for (std::size_t i = 0; i < points.size(); ++i) out_ += (i ? " " : "") + num(points[i].x) + "," + num(points[i].y);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (i) out_ += ' ';
+    out_ += num(points[i].x);
+    out_ += ',';
+    out_ += num(points[i].y);
+  }
   out_ += "\"/>\n";
 }
 
@@ -103,7 +111,9 @@ void SvgCanvas::text(Pt at, std::string_view utf8, const TextStyle& style) {
     out_ += std::string(" text-anchor=\"") + kAnchor[static_cast<int>(style.anchor)] + "\"";
   if (style.bold) out_ += " font-weight=\"bold\"";
   if (style.vertical) out_ += " transform=\"rotate(-90 " + num(at.x) + " " + num(at.y) + ")\"";
-  out_ += ">" + xml(utf8) + "</text>\n";
+  out_ += '>';
+  out_ += xml(utf8);
+  out_ += "</text>\n";
 }
 
 void SvgCanvas::begin_group(std::string_view cls, std::string_view label, const std::optional<Rect>& clip) {

@@ -101,7 +101,10 @@ bool eventually(const std::function<bool()>& done, std::chrono::milliseconds lim
 
 std::string join(const std::vector<unsigned>& lines) {  // "17,22,5,13"
   std::string out;
-  for (unsigned l : lines) out += (out.empty() ? "" : ",") + std::to_string(l);
+  for (unsigned l : lines) {
+    if (!out.empty()) out += ',';
+    out += std::to_string(l);
+  }
   return out;
 }
 
