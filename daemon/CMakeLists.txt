@@ -1,4 +1,6 @@
-# Codecs: pure functions over bytes, shared by the tools and the daemon.
+# Codecs: pure functions over bytes, shared by the tools and the daemon, and
+# column_reader, which maps a file and parses it on several threads.
+find_package(Threads REQUIRED)
 file(GLOB IMUFUSE_CODEC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codec/*.cpp)
 add_library(imufuse_codec STATIC ${IMUFUSE_CODEC_SOURCES})
 target_include_directories(imufuse_codec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/codec)
@@ -6,7 +8,7 @@ imufuse_warnings(imufuse_codec)
 # The socket protocol codec: the installed C header and nlohmann-json.
 find_package(nlohmann_json REQUIRED)
 target_include_directories(imufuse_codec PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(imufuse_codec PUBLIC nlohmann_json::nlohmann_json imufuse_fusion)
+target_link_libraries(imufuse_codec PUBLIC nlohmann_json::nlohmann_json imufuse_fusion Threads::Threads)
 
 # imufused.conf parsing (toml++), shared by the daemon and `imufuse fuse --config`.
 find_package(tomlplusplus REQUIRED)

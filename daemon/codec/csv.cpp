@@ -21,26 +21,6 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
-// One cell. Empty -> NaN; anything but a finite number -> error.
-bool parse_cell(std::string_view cell, double& v, std::string& why) {
-  cell = trim(cell);
-  if (cell.empty()) {
-    v = std::numeric_limits<double>::quiet_NaN();
-    return true;
-  }
-  if (cell.front() == '+') cell.remove_prefix(1);
-  auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
-  if (ec != std::errc() || p != cell.data() + cell.size()) {
-    why = "not a number: " + quote(cell);
-    return false;
-  }
-  if (!std::isfinite(v)) {
-    why = "not a finite number: " + quote(cell);
-    return false;
-  }
-  return true;
-}
-
 // One line, without its '\n', read at most kMaxLineBytes + 1 bytes far: a
 // longer line is cut there and the rest of it is left unread.
 enum class Line { Read, End, TooLong };
@@ -63,8 +43,54 @@ Line read_line(std::istream& in, std::string& line) {
   }
 }
 
+}  // namespace
+
+// One cell. Empty -> NaN; anything but a finite number -> error.
+bool csv_parse_cell(std::string_view cell, double& v, std::string& why) {
+  cell = trim(cell);
+  if (cell.empty()) {
+    v = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  }
+  if (cell.front() == '+') cell.remove_prefix(1);
+  auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  if (ec != std::errc() || p != cell.data() + cell.size()) {
+    why = "not a number: " + quote(cell);
+    return false;
+  }
+  if (!std::isfinite(v)) {
+    why = "not a finite number: " + quote(cell);
+    return false;
+  }
+  return true;
+}
+
+// (Built by appending, as location() is.)
+std::string csv_cell_count_message(std::size_t cells, std::size_t columns) {
+  std::string s;
+  if (cells > columns) {
+    s = "more cells than the header's ";
+    s += std::to_string(columns);
+    s += " columns";
+  } else {
+    s = std::to_string(cells);
+    s += " cells where the header has ";
+    s += std::to_string(columns);
+  }
+  return s;
+}
+
+std::string whitespace_cell_count_message(std::size_t cells, std::size_t columns) {
+  std::string s = std::to_string(cells);
+  s += " columns where the first row has ";
+  s += std::to_string(columns);
+  return s;
+}
+
+std::string too_wide_message() { return kTooWide; }
+
 // Why a line was too long: too many columns in what was read, or too long a cell.
-std::string too_long(std::string_view line, bool whitespace) {
+std::string line_too_long_message(std::string_view line, bool whitespace) {
   std::size_t cells = 0;
   if (whitespace) {
     for (std::size_t i = 0; i < line.size(); ++i)
@@ -77,6 +103,8 @@ std::string too_long(std::string_view line, bool whitespace) {
          std::to_string(kMaxColumns) + " columns of up to " + std::to_string(kMaxLineBytes / kMaxColumns) +
          " bytes each)";
 }
+
+namespace {
 
 // The rules for a header's names: at most kMaxColumns, none empty, none
 // twice. False with `err` naming the first offending column.
@@ -170,11 +198,11 @@ bool csv_parse_row(std::string_view line, std::span<double> out, CsvError& err) 
   while (true) {
     std::size_t comma = line.find(',', start);
     if (col >= out.size()) {
-      err = {0, "more cells than the header's " + std::to_string(out.size()) + " columns"};
+      err = {0, csv_cell_count_message(out.size() + 1, out.size())};
       return false;
     }
     std::string why;
-    if (!parse_cell(line.substr(start, comma - start), out[col], why)) {
+    if (!csv_parse_cell(line.substr(start, comma - start), out[col], why)) {
       err = {col + 1, why};
       return false;
     }
@@ -183,7 +211,7 @@ bool csv_parse_row(std::string_view line, std::span<double> out, CsvError& err) 
     start = comma + 1;
   }
   if (col != out.size()) {
-    err = {0, std::to_string(col) + " cells where the header has " + std::to_string(out.size())};
+    err = {0, csv_cell_count_message(col, out.size())};
     return false;
   }
   return true;
@@ -203,7 +231,7 @@ bool whitespace_parse_row(std::string_view line, std::vector<double>& out, CsvEr
     while (j < line.size() && !is_blank(line[j])) ++j;
     double v = 0;
     std::string why;
-    if (!parse_cell(line.substr(i, j - i), v, why)) {
+    if (!csv_parse_cell(line.substr(i, j - i), v, why)) {
       err = {out.size() + 1, why};
       return false;
     }
@@ -239,7 +267,7 @@ std::optional<CsvReader> CsvReader::open(std::istream& in, std::string path, std
   for (Line got; (got = read_line(in, r.buf_)) != Line::End;) {
     ++r.line_;
     if (got == Line::TooLong) {
-      *err = where(0) + too_long(r.buf_, false);
+      *err = where(0) + line_too_long_message(r.buf_, false);
       return std::nullopt;
     }
     if (trim(r.buf_).empty()) continue;
@@ -266,7 +294,7 @@ CsvReader::Status CsvReader::next(std::vector<double>& row) {
   for (Line got; (got = read_line(*in_, buf_)) != Line::End;) {
     ++line_;
     if (got == Line::TooLong) {
-      error_ = path_ + ":" + std::to_string(line_) + ": " + too_long(buf_, false);
+      error_ = path_ + ":" + std::to_string(line_) + ": " + line_too_long_message(buf_, false);
       return Status::Error;
     }
     if (trim(buf_).empty()) continue;
@@ -296,7 +324,6 @@ bool load_table(std::istream& in, const std::string& path, std::span<const std::
   table = NumericTable{};
   std::string line;
   std::size_t lineno = 0;
-  auto where = [&](std::size_t col) { return location(path, lineno, col); };
   // The first non-blank line decides the format.
   Line got = Line::End;
   while ((got = read_line(in, line)) != Line::End) {
@@ -307,34 +334,15 @@ bool load_table(std::istream& in, const std::string& path, std::span<const std::
     *err = path + (in.bad() ? ": read error" : ": empty file");
     return false;
   }
-  const bool whitespace = looks_numeric_row(line) && line.find(',') == std::string::npos;
-  if (got == Line::TooLong) {
-    *err = where(0) + too_long(line, whitespace);
-    return false;
-  }
-  std::vector<std::string> names;
   std::vector<double> cells;
   CsvError e;
-  if (whitespace) {
-    if (!whitespace_parse_row(line, cells, e)) {
-      *err = where(e.column) + e.message;
-      return false;
-    }
-    for (std::size_t i = 0; i < cells.size(); ++i) names.push_back("col" + std::to_string(i + 1));
-  } else if (looks_numeric_row(line)) {
-    *err = where(0) + "a comma-separated file needs a header row";
+  if (!numeric_first_line(line, got == Line::TooLong, table, cells, e)) {
+    *err = numeric_error(path, lineno, e);
     return false;
-  } else {
-    if (!read_header(line, names, e)) {
-      *err = where(e.column) + e.message;
-      return false;
-    }
-    table.had_header = true;
   }
-  if (header_only) {
-    table.names = std::move(names);
-    return true;
-  }
+  if (header_only) return true;
+  const std::vector<std::string> names = std::move(table.names);
+  table.names.clear();
   // Map wanted names to source columns, through an index: linear in the width.
   std::vector<std::size_t> pick;
   if (wanted.empty()) {
@@ -362,20 +370,18 @@ bool load_table(std::istream& in, const std::string& path, std::span<const std::
   while ((got = read_line(in, line)) != Line::End) {
     ++lineno;
     if (got == Line::TooLong) {
-      *err = where(0) + too_long(line, !table.had_header);
+      *err = numeric_error(path, lineno, {0, line_too_long_message(line, !table.had_header)});
       return false;
     }
     if (trim(line).empty()) continue;
     bool ok = table.had_header ? csv_parse_row(line, cells, e) : whitespace_parse_row(line, cells, e);
     if (ok && cells.size() != names.size()) {
-      e = {0, std::to_string(cells.size()) + " columns where the first row has " +
-                  std::to_string(names.size())};
+      e = {0, whitespace_cell_count_message(cells.size(), names.size())};
       ok = false;
     }
     if (!ok) {
-      *err = where(e.column);
-      if (e.column && table.had_header) err->insert(err->size() - 2, " (" + escaped(names[e.column - 1]) + ")");
-      *err += e.message;
+      *err = numeric_error(path, lineno, e, table.had_header ? std::span<const std::string>(names)
+                                                             : std::span<const std::string>());
       return false;
     }
     take(cells);
@@ -388,6 +394,42 @@ bool load_table(std::istream& in, const std::string& path, std::span<const std::
 }
 
 }  // namespace
+
+bool numeric_first_line(std::string_view line, bool too_long, NumericTable& table,
+                        std::vector<double>& first_row, CsvError& err) {
+  table = NumericTable{};
+  first_row.clear();
+  const bool whitespace = looks_numeric_row(line) && line.find(',') == std::string_view::npos;
+  if (too_long) {
+    err = {0, line_too_long_message(line, whitespace)};
+    return false;
+  }
+  if (whitespace) {
+    if (!whitespace_parse_row(line, first_row, err)) return false;
+    for (std::size_t i = 0; i < first_row.size(); ++i) table.names.push_back("col" + std::to_string(i + 1));
+    return true;
+  }
+  if (looks_numeric_row(line)) {
+    err = {0, "a comma-separated file needs a header row"};
+    return false;
+  }
+  if (!read_header(line, table.names, err)) return false;
+  table.had_header = true;
+  return true;
+}
+
+std::string numeric_error(const std::string& path, std::size_t line, const CsvError& e,
+                          std::span<const std::string> names) {
+  std::string s = location(path, line, e.column);
+  if (e.column && e.column <= names.size()) {
+    s.resize(s.size() - 2);  // before the ": "
+    s += " (";
+    s += escaped(names[e.column - 1]);
+    s += "): ";
+  }
+  s += e.message;
+  return s;
+}
 
 bool load_numeric_table(std::istream& in, const std::string& path,
                         std::span<const std::string> wanted, NumericTable& table,

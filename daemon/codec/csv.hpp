@@ -45,6 +45,20 @@ bool csv_parse_row(std::string_view line, std::span<double> out, CsvError& err);
 // The number of cells is whatever the row holds, up to kMaxColumns.
 bool whitespace_parse_row(std::string_view line, std::vector<double>& out, CsvError& err);
 
+// The rules above one piece at a time, for a reader that applies them its own
+// way (column_reader.hpp), so that both say the same thing about a file.
+// One cell: blanks around it trimmed, empty -> NaN, a leading '+' allowed;
+// false with `why` on anything but a finite number.
+bool csv_parse_cell(std::string_view cell, double& v, std::string& why);
+// Why a row with `cells` cells does not fit a header of `columns`.
+std::string csv_cell_count_message(std::size_t cells, std::size_t columns);
+// Why a whitespace row with `cells` cells does not fit a first row of `columns`.
+std::string whitespace_cell_count_message(std::size_t cells, std::size_t columns);
+// The message for a row of more than kMaxColumns cells.
+std::string too_wide_message();
+// Why a line longer than kMaxLineBytes is refused; `line` is what was read of it.
+std::string line_too_long_message(std::string_view line, bool whitespace);
+
 // Appends one row, shortest round-trip formatting, NaN as an empty cell, '\n' at the end.
 void csv_format_row(std::span<const double> values, std::string& out);
 void csv_format_header(std::span<const std::string> names, std::string& out);
@@ -91,5 +105,18 @@ bool load_numeric_table(std::istream& in, const std::string& path,
 // `had_header`, no columns. To choose columns before loading them.
 bool load_numeric_header(std::istream& in, const std::string& path, NumericTable& table,
                          std::string* err);
+
+// How both of those read the first non-blank line, which decides the format:
+// a header, or (numbers and no comma) whitespace-separated columns named
+// col1, col2, ..., the line being the first data row, its values in
+// `first_row`. Fills `names` and `had_header`, no columns. `too_long`: the
+// line was cut at kMaxLineBytes, which is an error either way.
+bool numeric_first_line(std::string_view line, bool too_long, NumericTable& table,
+                        std::vector<double>& first_row, CsvError& err);
+// Their error text: "PATH:LINE:COL (NAME): message" for a data row of a file
+// with a header (`names` given), "PATH:LINE:COL: message" otherwise, and no
+// ":COL" for column 0.
+std::string numeric_error(const std::string& path, std::size_t line, const CsvError& e,
+                          std::span<const std::string> names = {});
 
 }  // namespace imufuse::codec

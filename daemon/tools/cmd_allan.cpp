@@ -2,20 +2,27 @@
 // the IEEE 952 noise terms per column, and optionally the plot, the white-
 // region covariance R and a Kalibr imu.yaml.
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <fstream>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <system_error>
+#include <thread>
 #include <unordered_set>
 #include <vector>
 
 #include "adev_plot.hpp"
 #include "atomic_output.hpp"
 #include "cli_options.hpp"
+#include "column_reader.hpp"
 #include "commands.hpp"
 #include "csv.hpp"
 #include "imufuse/fusion/allan.hpp"
@@ -145,8 +152,11 @@ Status rate_from_t(const std::vector<double>& t, const std::string& path, double
   std::size_t gap_at = 0;
   double gap = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
-    if (const std::string why = time_step_error(i ? t[i - 1] : NAN, t[i]); !why.empty())
-      return fail(kCmd, path + ": data row " + std::to_string(i + 1) + ": " + why, kExitData);
+    // time_step_error decides and words it; the plain test spares a day's
+    // 17 M samples a call each.
+    if (!(i ? t[i] > t[i - 1] : !std::isnan(t[i])))
+      if (const std::string why = time_step_error(i ? t[i - 1] : NAN, t[i]); !why.empty())
+        return fail(kCmd, path + ": data row " + std::to_string(i + 1) + ": " + why, kExitData);
     if (i && t[i] - t[i - 1] > gap) gap = t[i] - t[i - 1], gap_at = i;
   }
   const double dt = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
@@ -165,29 +175,34 @@ Status load(const Options& o, Input& in) {
   if (auto st = choose_columns(o, wanted, need_t)) return st;
   std::vector<std::string> load_names = wanted;
   if (need_t && std::find(wanted.begin(), wanted.end(), "t") == wanted.end()) load_names.push_back("t");
-  std::ifstream file(o.input);
-  if (!file) return fail(kCmd, "cannot open " + o.input + ": " + std::strerror(errno), kExitNoInput);
-  codec::NumericTable table;
+  // Mapped and parsed on every core, only these columns converted: a day at
+  // 200 Hz is 2.8 GB (column_reader.hpp).
+  codec::ColumnData table;
   std::string err;
-  if (!codec::load_numeric_table(file, o.input, load_names, table, &err)) return fail(kCmd, err, kExitData);
-  in.samples = table.columns.empty() ? 0 : table.columns[0].size();
+  switch (codec::read_columns(o.input, load_names, table, &err)) {
+    case codec::ReadStatus::Ok:
+      break;
+    case codec::ReadStatus::CannotOpen:
+      return fail(kCmd, err, kExitNoInput);
+    case codec::ReadStatus::BadData:
+      return fail(kCmd, err, kExitData);
+  }
+  in.samples = table.rows;
   if (o.rate > 0) {
     in.fs = o.rate, in.rate_source = "--rate";
   } else if (need_t) {
-    const auto it = std::find(table.names.begin(), table.names.end(), "t");
-    if (auto st = rate_from_t(table.columns[it - table.names.begin()], o.input, in.fs)) return st;
+    const auto it = std::find(load_names.begin(), load_names.end(), "t");
+    if (auto st = rate_from_t(table.columns[it - load_names.begin()], o.input, in.fs)) return st;
     in.rate_source = "from t";
   } else {
     in.fs = 1, in.rate_source = "default, no --rate";
     std::fprintf(stderr, "imufuse allan: no --rate and no t column: taking 1 Hz\n");
   }
   for (std::size_t c = 0; c < wanted.size(); ++c) {
-    std::vector<double>& y = table.columns[c];
-    for (std::size_t r = 0; r < y.size(); ++r)
-      if (std::isnan(y[r]))
-        return fail(kCmd, o.input + ": column " + quote(wanted[c]) + " has an empty cell in data row " +
-                              std::to_string(r + 1) + " (ADEV needs every sample)", kExitData);
-    in.columns.push_back({wanted[c], std::move(y), {}, {}});
+    if (const std::size_t r = table.first_empty[c]; r != codec::kNoRow)
+      return fail(kCmd, o.input + ": column " + quote(wanted[c]) + " has an empty cell in data row " +
+                            std::to_string(r + 1) + " (ADEV needs every sample)", kExitData);
+    in.columns.push_back({wanted[c], std::move(table.columns[c]), {}, {}});
   }
   if (in.samples < 3)
     return fail(kCmd, o.input + ": " + std::to_string(in.samples) +
@@ -201,15 +216,46 @@ allan::TauGrid grid_of(const std::string& taus) {
   return allan::TauGrid::Octave;
 }
 
+// The columns are independent: one thread per core takes the next one.
 void analyse(Input& in, const std::vector<std::size_t>& ms) {
   const bool long_input = in.samples * in.columns.size() >= 5'000'000;
-  for (std::size_t c = 0; c < in.columns.size(); ++c) {
-    Column& col = in.columns[c];
-    if (long_input)
-      std::fprintf(stderr, "imufuse allan: %s (%zu/%zu)\n", escaped(col.name).c_str(), c + 1, in.columns.size());
-    col.adev = allan::overlapping_adev(col.y, in.fs, ms);
-    col.fit = allan::fit_noise(col.adev);
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto work = [&] {
+    try {
+      // One work array per thread, as long as the record, for all its columns:
+      // a fresh one per column adds half as much again in page faults.
+      const std::size_t size = in.samples + 1;
+      std::unique_ptr<double[]> scratch;
+      for (std::size_t c; (c = next++) < in.columns.size();) {
+        if (!scratch) scratch = std::make_unique_for_overwrite<double[]>(size);
+        Column& col = in.columns[c];
+        if (long_input)
+          std::fprintf(stderr, "imufuse allan: %s (%zu/%zu)\n", escaped(col.name).c_str(), c + 1,
+                       in.columns.size());
+        col.adev = allan::overlapping_adev(col.y, in.fs, ms, {scratch.get(), size});
+        col.fit = allan::fit_noise(col.adev);
+      }
+    } catch (...) {
+      const std::lock_guard lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      next = in.columns.size();
+    }
+  };
+  const std::size_t threads =
+      std::min<std::size_t>(in.columns.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) {
+    try {
+      pool.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;  // fewer threads do the same work
+    }
   }
+  work();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
 }
 
 // R over the tau range where every column is white, so that all entries

@@ -3,29 +3,24 @@
 #include "imufuse/fusion/allan.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
+#include <memory>
+
+#include "allan_octave.hpp"
+#include "compensated_sum.hpp"
 
 namespace imufuse::fusion::allan {
 namespace {
+
+using detail::Compensated;
 
 // Terms per plain inner sum. 2048 doubles of each of the ~25 phase streams
 // of an octave grid (400 KB) stay in a core's L2 cache.
 constexpr std::size_t kBlock = 2048;
 // Samples per plain stretch of the phase's running sum.
 constexpr std::size_t kPhaseBlock = 256;
-
-// Kahan accumulator. Plain double sums of 10^7 terms near 1e7 (the OCXO
-// reference data) lose the digits that the second differences are made of.
-struct Compensated {
-  double sum = 0, carry = 0;
-  void add(double v) {
-    const double y = v - carry;
-    const double t = sum + y;
-    carry = (t - sum) - y;
-    sum = t;
-  }
-};
 
 // Summed relative to the first sample, so the terms are noise-sized even on
 // a 1e7 mean; plain sums within blocks, compensated across them.
@@ -48,9 +43,9 @@ double mean_of(std::span<const double> y) {
 // significant digits of the noise as possible. The running sum is a
 // compensated offset per block plus a plain sum within the block: no drift
 // over 10^7 samples, and one dependent addition per sample, not Kahan's four.
-std::vector<double> mean_removed_phase(std::span<const double> y) {
+// x[0 .. N], N + 1 values.
+void mean_removed_phase(std::span<const double> y, double* x) {
   const double mean = mean_of(y);
-  std::vector<double> x(y.size() + 1);
   x[0] = 0;
   Compensated offset;
   for (std::size_t start = 0; start < y.size(); start += kPhaseBlock) {
@@ -63,7 +58,6 @@ std::vector<double> mean_removed_phase(std::span<const double> y) {
     }
     offset.add(local);
   }
-  return x;
 }
 
 // Two doubles as one SSE2 / NEON register (GCC and Clang vector extension,
@@ -115,6 +109,21 @@ double block_cross(const double* xi, const double* xj, std::size_t m, std::size_
   return ((s0[0] + s0[1]) + (s1[0] + s1[1])) + tail;
 }
 
+// The points of `ms` that have terms, in the order given, values still zero.
+std::vector<Point> points_with_terms(std::size_t n, double fs, std::span<const std::size_t> ms) {
+  std::vector<Point> out;
+  out.reserve(ms.size());
+  for (std::size_t m : ms)
+    if (m > 0 && 2 * m <= n) out.push_back({static_cast<double>(m) / fs, m, n - 2 * m + 1, 0});
+  return out;
+}
+
+// sigma^2 from the sum of squared second phase differences in sample units.
+double variance_of(double sum, const Point& p) {
+  const double md = static_cast<double>(p.m);
+  return sum / (2.0 * md * md * static_cast<double>(p.terms));
+}
+
 // Shared driver: `block(m, start, end)` sums squared (or crossed) second
 // phase differences in sample units; the Ts^2 factors of SPEC §2 cancel
 // against tau^2 = (m Ts)^2. The loop runs block by block over k and, inside,
@@ -124,10 +133,7 @@ double block_cross(const double* xi, const double* xj, std::size_t m, std::size_
 // sums and are added compensated, per m.
 template <typename Block>
 std::vector<Point> evaluate(std::size_t n, double fs, std::span<const std::size_t> ms, Block block) {
-  std::vector<Point> out;
-  out.reserve(ms.size());
-  for (std::size_t m : ms)
-    if (m > 0 && 2 * m <= n) out.push_back({static_cast<double>(m) / fs, m, n - 2 * m + 1, 0});
+  std::vector<Point> out = points_with_terms(n, fs, ms);
   std::vector<Compensated> sums(out.size());
   std::size_t most_terms = 0;
   for (const Point& p : out) most_terms = std::max(most_terms, p.terms);
@@ -135,10 +141,24 @@ std::vector<Point> evaluate(std::size_t n, double fs, std::span<const std::size_
     for (std::size_t i = 0; i < out.size(); ++i)
       if (start < out[i].terms)
         sums[i].add(block(out[i].m, start, std::min(out[i].terms, start + kBlock)));
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    const double md = static_cast<double>(out[i].m);
-    out[i].value = sums[i].sum / (2.0 * md * md * static_cast<double>(out[i].terms));
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].value = variance_of(sums[i].sum, out[i]);
+  return out;
+}
+
+// The octave grid, or any part of it, by cluster sums (allan_octave.cpp):
+// faster than the phase loop (bench_allan) and as exact. Empty when some m
+// with terms is not a power of two.
+std::vector<Point> octave_variances(std::span<const double> y, double fs, std::span<const std::size_t> ms,
+                                    std::span<double> work) {
+  std::vector<Point> out = points_with_terms(y.size(), fs, ms);
+  unsigned top = 0;
+  for (const Point& p : out) {
+    if ((p.m & (p.m - 1)) != 0) return {};
+    top = std::max(top, static_cast<unsigned>(std::countr_zero(p.m)));
   }
+  if (out.empty()) return out;
+  const std::vector<double> sums = detail::octave_square_sums(y, mean_of(y), top, work);
+  for (Point& p : out) p.value = variance_of(sums[std::countr_zero(p.m)], p);
   return out;
 }
 
@@ -152,9 +172,9 @@ std::vector<std::size_t> cluster_sizes(std::size_t n, TauGrid grid) {
     case TauGrid::Octave:
       for (std::size_t m = 1; m <= m_max; m *= 2) ms.push_back(m);
       break;
-    case TauGrid::Decade:
+    case TauGrid::Decade:  // 1, 2, 4 x 10^k, as Stable32 and allantools
       for (std::size_t decade = 1; decade <= m_max; decade *= 10)
-        for (std::size_t f : {1, 2, 5})
+        for (std::size_t f : {1, 2, 4})
           if (f * decade <= m_max) ms.push_back(f * decade);
       break;
     case TauGrid::All:
@@ -165,15 +185,32 @@ std::vector<std::size_t> cluster_sizes(std::size_t n, TauGrid grid) {
   return ms;
 }
 
-Phase phase_of(std::span<const double> y) { return {mean_removed_phase(y)}; }
+Phase phase_of(std::span<const double> y) {
+  Phase p;
+  p.x.resize(y.size() + 1);
+  mean_removed_phase(y, p.x.data());
+  return p;
+}
 
 std::vector<Point> overlapping_adev(std::span<const double> y, double fs,
                                     std::span<const std::size_t> ms) {
   if (y.size() < 2) return {};
-  const std::vector<double> x = mean_removed_phase(y);
-  std::vector<Point> pts = evaluate(y.size(), fs, ms, [&](std::size_t m, std::size_t start, std::size_t end) {
-    return block_sq(x.data(), m, start, end);
-  });
+  const auto work = std::make_unique_for_overwrite<double[]>(y.size() + 1);
+  return overlapping_adev(y, fs, ms, {work.get(), y.size() + 1});
+}
+
+std::vector<Point> overlapping_adev(std::span<const double> y, double fs,
+                                    std::span<const std::size_t> ms, std::span<double> work) {
+  if (y.size() < 2) return {};
+  if (work.size() < y.size() + 1) return overlapping_adev(y, fs, ms);
+  std::vector<Point> pts = octave_variances(y, fs, ms, work);
+  if (pts.empty()) {
+    double* x = work.data();
+    mean_removed_phase(y, x);
+    pts = evaluate(y.size(), fs, ms, [&](std::size_t m, std::size_t start, std::size_t end) {
+      return block_sq(x, m, start, end);
+    });
+  }
   for (auto& p : pts) p.value = std::sqrt(p.value);
   return pts;
 }

@@ -42,6 +42,27 @@ BENCHMARK(BM_OverlappingAdevDayOctave)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
 
+// The same with one work array for every call, as `imufuse allan` gives each
+// of its threads: without the 138 MB of fresh pages per call.
+void BM_OverlappingAdevDayOctaveReusedWork(benchmark::State& state) {
+  const auto& y = day_at_200hz();
+  const auto ms = allan::cluster_sizes(y.size(), allan::TauGrid::Octave);
+  std::vector<double> work(y.size() + 1);
+  for (auto _ : state) {
+    auto pts = allan::overlapping_adev(y, 200.0, ms, work);
+    benchmark::DoNotOptimize(pts.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["samples/s"] = benchmark::Counter(
+      static_cast<double>(y.size()), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_OverlappingAdevDayOctaveReusedWork)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+
 void BM_NoiseFitDayOctave(benchmark::State& state) {
   const auto& y = day_at_200hz();
   const auto ms = allan::cluster_sizes(y.size(), allan::TauGrid::Octave);

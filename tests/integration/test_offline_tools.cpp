@@ -210,6 +210,24 @@ TEST(OutputFiles, FailedAllanLeavesNoFileBehind) {
   EXPECT_EQ(names_in(out), std::vector<std::string>{});
 }
 
+// A recording longer than one of the reader's 4 MB chunks (so parsed on two
+// threads) with a bad row at its end: the error names that row's line and
+// column, and a bad cell in a column not analysed is no error.
+TEST(OutputFiles, AllanNamesTheLineOfABadCellPastTheFirstChunk) {
+  TempDir d;
+  const std::string raw = d.path("raw.csv");
+  ASSERT_EQ(run(std::string(IMUFUSE_BIN) + " simulate --sensors 1 -o " + raw + " --seconds 200"), 0);  // 40000 rows
+  ASSERT_GT(fs::file_size(raw), std::uintmax_t{6} << 20);
+  const std::string allan = std::string(IMUFUSE_BIN) + " allan -i " + raw + " -o ";
+  std::ofstream(raw, std::ios::app) << "200,1,2,3,4,5,6,25,0,0,0,0,0,what\n";  // true_accel_z
+  std::string out;
+  EXPECT_EQ(run(allan + d.path("a.csv") + " --columns gyro0_x,accel0_z 2>&1", &out), 0) << out;
+  std::ofstream(raw, std::ios::app) << "200.005,1,2,oops,4,5,6,25,0,0,0,0,0,9.8\n";  // gyro0_z, line 40003
+  EXPECT_EQ(run(allan + d.path("b.csv") + " 2>&1", &out), 65);
+  EXPECT_EQ(out, "imufuse allan: " + raw + ":40003:4 (gyro0_z): not a number: 'oops'\n");
+  EXPECT_FALSE(fs::exists(d.path("b.csv")));
+}
+
 // One line of a million numbers: refused at once (it used to run for minutes).
 TEST(OutputFiles, AllanRefusesAMillionColumnLineAtOnce) {
   TempDir d;

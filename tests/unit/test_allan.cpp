@@ -151,11 +151,21 @@ TEST(AllanClusterSizes, StopAtHalfOfNMinusOne) {
   EXPECT_EQ(cluster_sizes(9, TauGrid::Octave), (std::vector<std::size_t>{1, 2, 4}));
   EXPECT_EQ(cluster_sizes(8, TauGrid::Octave), (std::vector<std::size_t>{1, 2}));
   EXPECT_EQ(cluster_sizes(2001, TauGrid::Decade),
-            (std::vector<std::size_t>{1, 2, 5, 10, 20, 50, 100, 200, 500, 1000}));
-  EXPECT_EQ(cluster_sizes(2000, TauGrid::Decade).back(), 500u);
+            (std::vector<std::size_t>{1, 2, 4, 10, 20, 40, 100, 200, 400, 1000}));
+  EXPECT_EQ(cluster_sizes(2000, TauGrid::Decade).back(), 400u);
   const auto all = cluster_sizes(1001, TauGrid::All);
   ASSERT_EQ(all.size(), 500u);
   for (std::size_t i = 0; i < all.size(); ++i) EXPECT_EQ(all[i], i + 1);
+}
+
+// Stable32's and allantools' decade grid is 1, 2, 4 x 10^k (SPEC §5).
+TEST(AllanClusterSizes, DecadeGridIsOneTwoFourTimesPowersOfTen) {
+  EXPECT_EQ(cluster_sizes(17'280'000, TauGrid::Decade),
+            (std::vector<std::size_t>{1, 2, 4, 10, 20, 40, 100, 200, 400, 1'000, 2'000, 4'000, 10'000, 20'000,
+                                      40'000, 100'000, 200'000, 400'000, 1'000'000, 2'000'000, 4'000'000}));
+  EXPECT_EQ(cluster_sizes(9, TauGrid::Decade), (std::vector<std::size_t>{1, 2, 4}));
+  EXPECT_EQ(cluster_sizes(8, TauGrid::Decade), (std::vector<std::size_t>{1, 2}));
+  EXPECT_EQ(cluster_sizes(81, TauGrid::Decade), (std::vector<std::size_t>{1, 2, 4, 10, 20, 40}));
 }
 
 TEST(AllanClusterSizes, OctaveGridForADay) {
@@ -193,6 +203,72 @@ TEST(AllanAdev, MatchesTheDefinitionForManyClusterSizes) {
     EXPECT_DOUBLE_EQ(pts[i].tau_s, static_cast<double>(ms[i]) / fs);
     EXPECT_NEAR(pts[i].value, ref, 1e-12 * ref) << "m = " << ms[i];
   }
+}
+
+namespace {
+
+// The definition through prefix sums in long double, O(N) per m, for records
+// too long for direct_adev: sigma^2 = sum_k (A(k+m) - A(k))^2 / (2 m^2 terms),
+// A(k) the sum of m centred samples from k.
+double prefix_adev(const std::vector<double>& y, std::size_t m) {
+  const std::size_t n = y.size(), terms = n - 2 * m + 1;
+  long double mean = 0;
+  for (double v : y) mean += v;
+  mean /= static_cast<long double>(n);
+  std::vector<long double> p(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) p[i + 1] = p[i] + (y[i] - mean);
+  long double sum = 0;
+  for (std::size_t k = 0; k < terms; ++k) {
+    const long double d = (p[k + 2 * m] - p[k + m]) - (p[k + m] - p[k]);
+    sum += d * d;
+  }
+  const long double md = static_cast<long double>(m);
+  return static_cast<double>(std::sqrt(sum / (2.0L * md * md * static_cast<long double>(terms))));
+}
+
+}  // namespace
+
+// The octave grid takes its own path (cluster sums, in two stages split at
+// m = 8192, the second in groups of 8 residues): every length around those
+// boundaries, against the definition.
+TEST(AllanAdev, OctaveGridMatchesTheDefinitionAroundItsStageBoundaries) {
+  for (std::size_t n : {3, 4, 5, 8, 9, 17, 100, 4097, 8193, 16383, 16384, 16385, 16391, 16392, 16400, 24577,
+                        32768, 40000, 65543, 100003}) {
+    const auto y = white(n, 0.3, n, 2.5);
+    const auto ms = cluster_sizes(n, TauGrid::Octave);
+    const auto pts = overlapping_adev(y, 100, ms);
+    ASSERT_EQ(pts.size(), ms.size()) << n;
+    for (std::size_t i = 0; i < ms.size(); ++i) {
+      const double ref = ms[i] <= 8 ? direct_adev(y, ms[i]) : prefix_adev(y, ms[i]);
+      EXPECT_EQ(pts[i].m, ms[i]);
+      EXPECT_EQ(pts[i].terms, n - 2 * ms[i] + 1);
+      EXPECT_NEAR(pts[i].value, ref, 1e-12 * ref) << "n = " << n << ", m = " << ms[i];
+    }
+  }
+}
+
+// Powers of two alone (any of them, in any order) take the octave path; one
+// other m sends them all through the phase. The two agree, and a caller's
+// work array gives what a fresh one gives.
+TEST(AllanAdev, OctaveAndPhasePathsAgree) {
+  const auto y = white(50'000, 1e-3, 11, 0.02);
+  const std::vector<std::size_t> pow2 = {4096, 1, 16384, 2, 8};
+  std::vector<std::size_t> mixed = pow2;
+  mixed.push_back(3);
+  const auto a = overlapping_adev(y, 200, pow2), b = overlapping_adev(y, 200, mixed);
+  ASSERT_EQ(a.size(), pow2.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].m, pow2[i]);
+    EXPECT_EQ(b[i].m, pow2[i]);
+    EXPECT_NEAR(a[i].value, b[i].value, 1e-13 * b[i].value) << pow2[i];
+  }
+  std::vector<double> work(y.size() + 1, 123.0);
+  const auto c = overlapping_adev(y, 200, pow2, work), d = overlapping_adev(y, 200, mixed, work);
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(c[i].value, a[i].value);
+  for (std::size_t i = 0; i < b.size(); ++i) EXPECT_EQ(d[i].value, b[i].value);
+  // Too small a work array is not used.
+  std::vector<double> small(10);
+  EXPECT_EQ(overlapping_adev(y, 200, pow2, small)[0].value, a[0].value);
 }
 
 TEST(AllanAdev, LargeMeanLosesNoPrecision) {

@@ -190,6 +190,29 @@ TEST_F(AllanTool, LongFormatForTheDefaultColumns) {
   EXPECT_EQ(out_.find("true_gyro_x"), std::string::npos);
 }
 
+// The columns are analysed in parallel and come out in the order asked, each
+// with its own curve; a blank line and CRLF line ends change nothing.
+TEST_F(AllanTool, ManyColumnsComeOutInOrderWithTheirOwnCurves) {
+  const std::size_t n = 3000;
+  std::vector<std::pair<std::string, std::vector<double>>> cols = {{"t", times(n, 100)}};
+  for (int c = 0; c < 7; ++c) cols.push_back({"c" + std::to_string(c), white(n, 0.1 * (c + 1), 70 + c)});
+  std::string text = csv(cols);
+  for (std::size_t at = 0; (at = text.find('\n', at)) != std::string::npos; at += 2) text.replace(at, 1, "\r\n");
+  text.insert(text.find("\r\n") + 2, "\r\n");
+  write("in.csv", text);
+  ASSERT_EQ(run({"-i", path("in.csv"), "-o", path("out.csv"), "--columns", "c6,c0,c3,c1,c5,c2,c4"}), 0) << err_;
+  const auto rows = read_adev(path("out.csv"));
+  const int order[] = {6, 0, 3, 1, 5, 2, 4};
+  ASSERT_EQ(rows.size(), 7u * 11);  // m = 1 .. 1024 for each
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const int c = order[i / 11];
+    ASSERT_EQ(rows[i].column, "c" + std::to_string(c));
+    EXPECT_NEAR(rows[i].tau, rows[i].m / 100.0, 1e-15);
+    const double ref = direct_adev(cols[c + 1].second, rows[i].m);
+    EXPECT_NEAR(rows[i].adev, ref, 1e-12 * ref) << rows[i].column << " m " << rows[i].m;
+  }
+}
+
 TEST_F(AllanTool, ColumnsOptionSelectsInOrder) {
   const std::size_t n = 100;
   write("in.csv", csv({{"t", times(n, 10)}, {"a", white(n, 1, 3)}, {"b", white(n, 1, 4)},
@@ -230,7 +253,7 @@ TEST_F(AllanTool, HeaderlessColumnsDefaultToOneHertz) {
   }
   ASSERT_EQ(run({"-i", path("in.txt"), "-o", path("out.csv"), "--rate", "4", "--taus", "decade"}), 0);
   const auto dec = rows_of(read_adev(path("out.csv")), "col1");
-  const std::size_t want[] = {1, 2, 5, 10};  // 20 > floor(39/2)
+  const std::size_t want[] = {1, 2, 4, 10};  // 20 > floor(39/2)
   ASSERT_EQ(dec.size(), std::size(want));
   for (std::size_t i = 0; i < dec.size(); ++i) {
     EXPECT_EQ(dec[i].m, want[i]);
@@ -239,11 +262,11 @@ TEST_F(AllanTool, HeaderlessColumnsDefaultToOneHertz) {
 }
 
 TEST_F(AllanTool, DecadeGrid) {
-  const std::size_t n = 250;  // m <= 124: 1 2 5 10 20 50 100
+  const std::size_t n = 250;  // m <= 124: 1 2 4 10 20 40 100, as Stable32 and allantools
   write("in.csv", csv({{"a", white(n, 1, 9)}}));
   ASSERT_EQ(run({"-i", path("in.csv"), "-o", path("out.csv"), "--taus", "decade", "--rate", "4"}), 0) << err_;
   const auto rows = read_adev(path("out.csv"));
-  const std::size_t want[] = {1, 2, 5, 10, 20, 50, 100};
+  const std::size_t want[] = {1, 2, 4, 10, 20, 40, 100};
   ASSERT_EQ(rows.size(), std::size(want));
   for (std::size_t i = 0; i < rows.size(); ++i) {
     EXPECT_EQ(rows[i].m, want[i]);
@@ -340,7 +363,7 @@ TEST_F(AllanTool, NaNAndNonNumericCells) {
 
 TEST_F(AllanTool, EmptyCellInASelectedColumnOnly) {
   write("in.csv", "t,a,b\n0,1,1\n1,2,\n2,3,2\n3,4,5\n4,1,2\n");
-  expect_one_line_error(run({"-i", path("in.csv"), "-o", path("out.csv")}), "'b'");
+  expect_one_line_error(run({"-i", path("in.csv"), "-o", path("out.csv")}), "'b' has an empty cell in data row 2");
   // A gap in a column that is not analysed does not matter.
   EXPECT_EQ(run({"-i", path("in.csv"), "-o", path("out.csv"), "--columns", "a"}), 0) << err_;
 }

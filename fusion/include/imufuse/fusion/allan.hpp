@@ -11,7 +11,8 @@ namespace imufuse::fusion::allan {
 enum class TauGrid { Octave, Decade, All };
 
 // Cluster sizes m for n rate samples, 1 <= m <= floor((n-1)/2).
-// Octave: 1, 2, 4, ...; decade: 1, 2, 5, 10, 20, 50, ...; all: every m.
+// Octave: 1, 2, 4, ...; decade: 1, 2, 4, 10, 20, 40, ... (Stable32's and
+// allantools' decade grid); all: every m.
 std::vector<std::size_t> cluster_sizes(std::size_t n, TauGrid grid);
 
 struct Point {
@@ -23,9 +24,17 @@ struct Point {
 
 // sigma(tau) over the cluster sizes `ms` (those with terms < 1 are skipped).
 // Exact to rounding on data with a large mean (the mean is removed and the
-// phase is accumulated with compensated summation). O(N) per tau.
+// phase is accumulated with compensated summation). O(N) per tau; when every
+// m is a power of two, from in-place cluster sums instead of the phase,
+// which is faster (bench_allan).
 std::vector<Point> overlapping_adev(std::span<const double> y, double fs,
                                     std::span<const std::size_t> ms);
+// The same with its work array in `work`, at least y.size() + 1 doubles,
+// overwritten: the array is as large as the record (138 MB for a day at
+// 200 Hz), and a caller analysing many columns can give each thread one
+// rather than have the system map and clear a new one for each column.
+std::vector<Point> overlapping_adev(std::span<const double> y, double fs,
+                                    std::span<const std::size_t> ms, std::span<double> work);
 
 // Allan covariance sigma_ij^2(tau) between two equally long rate series
 // (Vaccaro & Zaki 2017): in the white region R_ij ~= value * tau.
