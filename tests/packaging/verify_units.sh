@@ -14,7 +14,8 @@ trap 'rm -rf "$root"' EXIT
 mkdir -p "$root/etc/systemd/system" "$root/lib/systemd" "$root/usr/sbin" "$root/bin"
 cp -a /lib/systemd/system "$root/lib/systemd/"
 cp "$bin" "$root/usr/sbin/imufused"
-if [ -x /bin/kill ]; then cp /bin/kill "$root/bin/kill"; else printf '#!/bin/sh\n' > "$root/bin/kill"; chmod +x "$root/bin/kill"; fi
+# ExecReload= runs /bin/sh (the shell's own kill): any executable stands in for it.
+cp /bin/sh "$root/bin/sh" 2>/dev/null || cp "$(readlink -f /bin/sh)" "$root/bin/sh"
 
 verify() {  # prints what systemd-analyze says; returns its status
   systemd-analyze verify --man=no --root="$root" imufused.socket imufused.service 2>&1
