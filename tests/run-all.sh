@@ -42,9 +42,11 @@ if [ "$sanitizers" = 1 ]; then
   # shellcheck disable=SC2086
   cmake --build "$root/asan" -j "$jobs" --target $test_targets
   step "ASan+UBSan tests"
+  # Not the README's figures: a full `imufuse reproduce` (5 min under ASan), which
+  # OfflineTools.Reproduce* already runs here in its --quick form.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     LSAN_OPTIONS=suppressions=$PWD/tests/sanitizers/lsan.supp \
-    ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -L 'unit|integration|drivers'
+    ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -L 'unit|integration|drivers' -E '^ReadmeFigures'
 
   step "TSan build"
   cmake -S . -B "$root/tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=thread -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
