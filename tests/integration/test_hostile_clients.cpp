@@ -60,20 +60,29 @@ bool eventually(const std::function<bool()>& ok, std::chrono::seconds within = 2
   return ok();
 }
 
-int open_fds(pid_t pid) {
+// The descriptors a client could leak: every one but the mirror's. The
+// mirror keeps the files of one update open and closes them together at its
+// end (one close_range), so their number depends on when it is looked at.
+int open_fds(const DaemonProcess& p) {
+  const std::string fd_dir = "/proc/" + std::to_string(p.pid()) + "/fd";
+  const std::string mirror = fs::weakly_canonical(p.mirror_path()).string() + "/";
   int n = 0;
   std::error_code ec;
-  for (auto it = fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec); !ec && it != fs::end(it);
-       it.increment(ec))
+  for (auto it = fs::directory_iterator(fd_dir, ec); !ec && it != fs::end(it); it.increment(ec)) {
+    std::error_code link_ec;
+    const std::string target = fs::read_symlink(it->path(), link_ec).string();
+    if (link_ec) continue;  // closed since the directory was read
+    if (target.rfind(mirror, 0) == 0) continue;
     ++n;
+  }
   return n;
 }
 
 // The daemon's descriptors come back to `baseline` once the hostile clients
 // are gone: none leaked.
 void expect_no_fd_leak(const DaemonProcess& p, int baseline) {
-  EXPECT_TRUE(eventually([&] { return open_fds(p.pid()) == baseline; }))
-      << "the daemon holds " << open_fds(p.pid()) << " descriptors, " << baseline << " before";
+  EXPECT_TRUE(eventually([&] { return open_fds(p) == baseline; }))
+      << "the daemon holds " << open_fds(p) << " descriptors (the mirror's not counted), " << baseline << " before";
 }
 
 void expect_still_serves(const DaemonProcess& p) {
@@ -297,7 +306,7 @@ TEST(HostileClients, RandomBytes) {
   auto p = start(d);
   Watcher watcher(p->socket_path());
   ASSERT_TRUE(watcher.reads_on(20));
-  const int baseline = open_fds(p->pid());
+  const int baseline = open_fds(*p);
   std::mt19937 rng(12);
   for (int k = 0; k < 20; ++k) {
     TestClient c(p->socket_path());
@@ -328,7 +337,7 @@ TEST(HostileClients, AMegabyteWithNoNewline) {
   auto p = start(d);
   Watcher watcher(p->socket_path());
   ASSERT_TRUE(watcher.reads_on(20));
-  const int baseline = open_fds(p->pid());
+  const int baseline = open_fds(*p);
   {
     TestClient c(p->socket_path());
     ASSERT_TRUE(c.line_of("VERSION"));
@@ -356,7 +365,7 @@ TEST(HostileClients, HalfOpenConnections) {
   auto p = start(d);
   Watcher watcher(p->socket_path());
   ASSERT_TRUE(watcher.reads_on(20));
-  const int baseline = open_fds(p->pid());
+  const int baseline = open_fds(*p);
   // 30 clients shut down their sending side and never read, nor close.
   std::vector<std::unique_ptr<TestClient>> half;
   for (int i = 0; i < 30; ++i) {
@@ -375,7 +384,7 @@ TEST(HostileClients, AClientKilledMidWrite) {
   auto p = start(d);
   Watcher watcher(p->socket_path());
   ASSERT_TRUE(watcher.reads_on(20));
-  const int baseline = open_fds(p->pid());
+  const int baseline = open_fds(*p);
   for (int k = 0; k < 10; ++k) {
     int ready[2];
     ASSERT_EQ(::pipe(ready), 0);
