@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "daemon_config.hpp"
+#include "imufuse/drivers/mpu_counters.hpp"
 #include "imufuse/fusion/types.hpp"
 
 namespace imufuse::daemon {
@@ -21,11 +22,6 @@ struct SensorInfo {
   double accel_scale = 0;            // m/s^2 per LSB
   double temp_scale = 0;             // degC per LSB
   double temp_offset = 0;            // LSB, IIO convention: (raw + offset) * scale
-};
-
-// Named error counters of one sensor (PX4 style), read by the I/O thread.
-struct SensorCounters {
-  std::uint64_t bad_transfer = 0, nack = 0, register_mismatch = 0, reset = 0, stuck = 0;
 };
 
 class AcquisitionSource {
@@ -58,7 +54,7 @@ class AcquisitionSource {
   virtual const std::vector<SensorInfo>& sensors() const = 0;
   // Snapshot for status; may be called from another thread (the source keeps
   // its counters in atomics or returns a copy made at a safe point).
-  virtual SensorCounters counters(int sensor) const = 0;
+  virtual drivers::MpuCounters counters(int sensor) const = 0;
   virtual const char* name() const = 0;
 };
 

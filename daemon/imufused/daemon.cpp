@@ -338,9 +338,8 @@ codec::StatusReport Daemon::status() const {
     s.index = static_cast<int>(i);
     s.model = source_->sensors()[i].model;
     s.in_use = (latest_.fused.used >> i) & 1u;
-    const SensorCounters c = source_->counters(static_cast<int>(i));
-    s.counters = {{"bad_transfer", c.bad_transfer}, {"nack", c.nack}, {"register_mismatch", c.register_mismatch},
-                  {"reset", c.reset}, {"stuck", c.stuck}};
+    const drivers::MpuCounters c = source_->counters(static_cast<int>(i));
+    for (const drivers::MpuCounterField& f : drivers::kMpuCounterFields) s.counters[f.name] = c.*f.member;
     if (!have_latest_) {
       s.health = "unknown";  // no sample yet: not "ok"
     } else {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "driver_source_impl.hpp"
+#include "imufuse/drivers/sim/sim_bus_devices.hpp"
 #include "log.hpp"
 
 namespace imufuse::daemon {
@@ -25,35 +26,6 @@ using config::Backend;
 using driver_source_detail::fail;
 using driver_source_detail::model_hint;
 using driver_source_detail::num;
-
-// Several simulated parts on one simulated bus (0x68 and 0x69), told apart
-// by their addresses as on a real bus. The wire-level faults of the bus
-// itself (bus_busy, stretch_ns) are those of the first part.
-class SimBusDevices final : public drv::sim::SimI2cDevice {
- public:
-  void add(drv::sim::SimI2cDevice* d) {
-    if (n_ < devices_.size()) devices_[n_++] = d;
-  }
-  bool select(std::uint8_t address, bool read) override {
-    current_ = nullptr;
-    for (std::size_t i = 0; i < n_; ++i) {
-      if (devices_[i]->select(address, read) && !current_) current_ = devices_[i];
-    }
-    return current_ != nullptr;
-  }
-  bool write(std::uint8_t byte) override { return current_ && current_->write(byte); }
-  std::uint8_t read() override { return current_ ? current_->read() : 0xFF; }
-  void stop() override {
-    for (std::size_t i = 0; i < n_; ++i) devices_[i]->stop();
-    current_ = nullptr;
-  }
-  drv::sim::SimFaults& faults() override { return devices_[0]->faults(); }
-
- private:
-  std::array<drv::sim::SimI2cDevice*, fusion::kMaxSensors> devices_{};
-  std::size_t n_ = 0;
-  drv::sim::SimI2cDevice* current_ = nullptr;
-};
 
 }  // namespace
 
@@ -156,7 +128,7 @@ std::size_t DriverSource::Impl::open_sim_wire() {
   if (use_int) fail("acquisition.data_ready: \"int\" is not available with the sim-wire backend (no INT lines); use \"timer\"");
   std::size_t n = 0;
   for (const auto& s : cfg.sensors) n = std::max(n, static_cast<std::size_t>(s.bus) + 1);
-  std::array<SimBusDevices*, drv::kMaxBuses> shared{};
+  std::array<drv::sim::SimBusDevices*, drv::kMaxBuses> shared{};
   std::array<drv::sim::SimI2cDevice*, drv::kMaxBuses> devices{};
   for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
     const auto& s = cfg.sensors[i];
@@ -169,7 +141,7 @@ std::size_t DriverSource::Impl::open_sim_wire() {
       continue;
     }
     if (!shared[b]) {
-      auto d = std::make_unique<SimBusDevices>();
+      auto d = std::make_unique<drv::sim::SimBusDevices>();
       shared[b] = d.get();
       sim_shared.push_back(std::move(d));
       shared[b]->add(devices[b]);

@@ -27,9 +27,6 @@ using driver_source_detail::kMs;
 using driver_source_detail::model_hint;
 using driver_source_detail::num;
 
-// Bring-up gives up on a sensor that neither runs nor has failed by then
-// (one whose configuration keeps reading back wrong).
-constexpr std::uint64_t kBringUpLimitNs = 3000 * kMs;
 // A data-ready wait is cut into slices this long so interrupt() is seen soon.
 constexpr std::uint64_t kIntSliceNs = 10 * kMs;
 
@@ -137,7 +134,7 @@ std::string DriverSource::Impl::sensor_label(std::size_t i) const {
   return "sensor[" + std::to_string(i) + "] (" + bus + ", address " + hex2(s.address) + ")";
 }
 
-void DriverSource::Impl::build_drivers() {
+void DriverSource::Impl::build_array() {
   // Sample-rate divider: the fastest output rate the divider gives that is
   // not slower than the loop, so every cycle reads a new sample.
   const auto k = std::clamp<long>(static_cast<long>(std::floor(drv::mpu::kInternalRateHz / cfg.rate_hz)), 1, 256);
@@ -145,68 +142,45 @@ void DriverSource::Impl::build_drivers() {
   base.frozen_samples = static_cast<std::uint16_t>(cfg.frozen_samples);
   base.sample_rate_hz = static_cast<std::uint32_t>(std::ceil(static_cast<double>(drv::mpu::kInternalRateHz) / k));
 
-  for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
+  std::array<drv::SensorSpec, drv::SensorArray::kMaxSensors> specs{};
+  const std::size_t n = std::min(cfg.sensors.size(), specs.size());
+  for (std::size_t i = 0; i < n; ++i) {
     const auto& s = cfg.sensors[i];
-    auto sensor = std::make_unique<Sensor>();
-    sensor->bus = static_cast<std::size_t>(s.bus);
-    auto& lane = lanes[sensor->bus];
-    if (!lane) lane = std::make_unique<Lane>(*bus, sensor->bus);
-    sensor->lane = lane.get();
-    drv::MpuSettings st = base;
-    st.dlpf_cfg = static_cast<std::uint8_t>(s.dlpf);
-    st.gyro_range = gyro_range(s.gyro_range_dps);
-    st.accel_range = accel_range(s.accel_range_g);
-    st.magnetometer = s.magnetometer;
-    sensor->driver = std::make_unique<drv::MpuDriver>(*lane, model_hint(s), st, static_cast<std::uint8_t>(s.address));
-    std::size_t g = 0;
-    while (g < groups.size() && groups[g].address != s.address) ++g;
-    if (g == groups.size()) {
-      groups.emplace_back();
-      groups.back().address = static_cast<std::uint8_t>(s.address);
-    }
-    groups[g].drivers[sensor->bus] = sensor->driver.get();
-    sensor->group = g;
-    sensors.push_back(std::move(sensor));
+    drv::SensorSpec& spec = specs[i];
+    spec.bus = static_cast<std::size_t>(s.bus);
+    spec.address = static_cast<std::uint8_t>(s.address);
+    spec.hint = model_hint(s);
+    spec.settings = base;
+    spec.settings.dlpf_cfg = static_cast<std::uint8_t>(s.dlpf);
+    spec.settings.gyro_range = gyro_range(s.gyro_range_dps);
+    spec.settings.accel_range = accel_range(s.accel_range_g);
+    spec.settings.magnetometer = s.magnetometer;
   }
-  for (auto& g : groups) {
-    g.reader = std::make_unique<drv::MpuLockstepReader>(*bus, std::span(g.drivers.data(), bus->bus_count()));
-  }
+  array.emplace(*bus, std::span(specs.data(), n));
+  // The config has refused all of these already, naming its keys.
+  if (array->error() != drv::SensorArrayError::none)
+    fail("sensor: the sensor array refused the [[sensor]] tables (" + std::to_string(static_cast<int>(array->error())) + ")");
 }
 
-// All drivers stepped together, as MpuArray does, so the 100 ms reset waits
-// overlap; until every sensor runs or has failed, or the time limit.
+// The engine's bring-up on the daemon's clock: on sim-wire, real time and
+// virtual time are brought level before every step.
 void DriverSource::Impl::bring_up() {
-  const std::uint64_t limit = now() + kBringUpLimitNs;
-  for (;;) {
-    std::uint64_t next = drv::MpuDriver::kNever;
-    bool pending = false;
-    for (auto& s : sensors) {
-      auto& d = *s->driver;
-      if (d.running() || d.state() == drv::MpuState::failed || d.failure() == drv::MpuFailure::config_rejected) continue;
-      const std::uint64_t t = now();
-      if (s->due <= t) {
-        s->due = d.step(t);
-        settle_virtual();
-      }
-      if (!d.running() && d.state() != drv::MpuState::failed) {
-        pending = true;
-        next = std::min(next, s->due);
-      }
+  struct Clock {
+    Impl& m;
+    std::uint64_t now() {
+      m.settle_virtual();
+      return m.now();
     }
-    if (!pending || now() >= limit) break;
-    sleep_until(std::min(next, limit));
-  }
-  for (auto& s : sensors) {
-    s->was_running = s->driver->running();
-    s->due = s->driver->running() ? 0 : s->due;
-  }
+    void sleep_until(std::uint64_t t) { m.sleep_until(t); }
+  } clock{*this};
+  array->bring_up(clock);
 }
 
 void DriverSource::Impl::check_sensors() {
   std::string first;
   std::vector<std::size_t> failed;
-  for (std::size_t i = 0; i < sensors.size(); ++i) {
-    const auto& d = *sensors[i]->driver;
+  for (std::size_t i = 0; i < array->size(); ++i) {
+    const auto& d = array->driver(i);
     const auto& c = d.counters();
     std::string why;
     if (d.running()) {
@@ -222,7 +196,7 @@ void DriverSource::Impl::check_sensors() {
     } else if (d.failure() == drv::MpuFailure::config_rejected) {
       why = "configuration does not read back (" + std::to_string(c.register_mismatch) + " register mismatches)";
     } else if (d.failure() == drv::MpuFailure::no_answer) {
-      const drv::BusStatus st = sensors[i]->lane->last_failure();
+      const drv::BusStatus st = array->last_failure(i);
       if (st == drv::BusStatus::nack) {
         why = "no answer (" + std::to_string(c.nack) + " transfers NACKed";
         if (c.bad_transfer > c.nack) why += ", " + std::to_string(c.bad_transfer - c.nack) + " more failed";
@@ -243,19 +217,16 @@ void DriverSource::Impl::check_sensors() {
   if (failed.size() > 1) {
     msg += "; also";
     for (std::size_t k = 1; k < failed.size(); ++k) msg += (k > 1 ? ", sensor[" : " sensor[") + std::to_string(failed[k]) + "]";
-    msg += " (" + std::to_string(failed.size()) + " of " + std::to_string(sensors.size()) + " sensors failed)";
+    msg += " (" + std::to_string(failed.size()) + " of " + std::to_string(array->size()) + " sensors failed)";
   }
   fail(msg);
 }
 
 void DriverSource::Impl::publish_counters() {
-  for (auto& s : sensors) {
-    const auto& c = s->driver->counters();
-    s->counters[0].store(c.bad_transfer, std::memory_order_relaxed);
-    s->counters[1].store(c.nack, std::memory_order_relaxed);
-    s->counters[2].store(c.register_mismatch, std::memory_order_relaxed);
-    s->counters[3].store(c.reset, std::memory_order_relaxed);
-    s->counters[4].store(c.stuck, std::memory_order_relaxed);
+  for (std::size_t i = 0; i < array->size(); ++i) {
+    const drv::MpuCounters& c = array->counters(i);
+    for (std::size_t k = 0; k < drv::kMpuCounterFields.size(); ++k)
+      counters[i][k].store(c.*drv::kMpuCounterFields[k].member, std::memory_order_relaxed);
   }
 }
 
@@ -357,14 +328,12 @@ void DriverSource::start() {
            std::to_string(buses) + " (buses 0.." + std::to_string(buses - 1) + ")");
     }
   }
-  m.build_drivers();
+  m.build_array();
   m.bring_up();
   m.check_sensors();
 
   for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
-    const auto& d = *m.sensors[i]->driver;
-    SensorInfo& info = m.info[i];
-    info = info_for(cfg.sensors[i], d.model(), m.bus_names[m.sensors[i]->bus]);
+    m.info[i] = info_for(cfg.sensors[i], m.array->driver(i).model(), m.bus_names[m.array->spec(i).bus]);
   }
   m.publish_counters();
   m.t0_ns = m.now();
@@ -373,7 +342,7 @@ void DriverSource::start() {
 
 bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) {
   Impl& m = *impl_;
-  const int n = static_cast<int>(m.sensors.size());
+  const int n = static_cast<int>(m.cfg.sensors.size());
   out.n_sensors = n;
   if (!m.started || m.interrupted.load(std::memory_order_relaxed)) {
     for (int i = 0; i < n; ++i) out.sensor[static_cast<std::size_t>(i)] = fusion::SensorSample{};
@@ -382,29 +351,15 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     return false;
   }
 
-  std::uint64_t int_t = 0;
-  if (m.use_int) {
-    std::uint32_t needed = 0;
-    for (int i = 0; i < n; ++i) {
-      if (m.sensors[static_cast<std::size_t>(i)]->driver->running()) needed |= 1U << i;
-    }
-    int_t = m.wait_data_ready(needed);
-  }
+  const std::uint64_t int_t = m.use_int ? m.wait_data_ready(m.array->running_mask()) : 0;
   const std::uint64_t t_read = m.now();
   if (!m.wire_faults.empty()) m.apply_wire_faults(t_read);
-
-  // One lockstep burst per address group (normally one), with the re-check.
-  m.skew_ns = 0;
-  for (auto& g : m.groups) {
-    g.reader->read(g.samples);
-    m.skew_ns = std::max(m.skew_ns, g.reader->last_skew_ns());
-  }
+  m.array->read(m.samples);
 
   std::uint64_t lo = ~0ULL, hi = 0;
   bool any = false;
   for (int i = 0; i < n; ++i) {
-    const Impl::Sensor& s = *m.sensors[static_cast<std::size_t>(i)];
-    const drv::MpuSample& ms = m.groups[s.group].samples[s.bus];
+    const drv::MpuSample& ms = m.samples[static_cast<std::size_t>(i)];
     fusion::SensorSample& o = out.sensor[static_cast<std::size_t>(i)];
     if (ms.status != drv::BusStatus::inactive) {
       lo = std::min(lo, ms.t_start_ns);
@@ -426,27 +381,7 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   end_ns = static_cast<std::int64_t>(hi);
   out.t_ns = static_cast<std::int64_t>(int_t ? int_t : lo);
 
-  // Re-initialisation: a sensor that fell out (silent reset, stuck data) is
-  // stepped back up, at most one driver step per cycle so the cycle stays
-  // short (a configure step is the table written and read back, ~2 ms of
-  // bit-banged bus time); the 100 ms reset waits overlap.
-  const std::uint64_t t = m.now();
-  for (auto& s : m.sensors) {
-    if (s->driver->running()) {
-      s->was_running = true;
-    } else if (s->was_running) {
-      s->was_running = false;
-      s->due = t;
-    }
-  }
-  for (int k = 0; k < n; ++k) {
-    Impl::Sensor& s = *m.sensors[(m.step_next + static_cast<std::size_t>(k)) % static_cast<std::size_t>(n)];
-    if (s.driver->running() || s.due > t) continue;
-    s.due = s.driver->step(t);
-    if (s.driver->running()) s.was_running = true;
-    m.step_next = (m.step_next + static_cast<std::size_t>(k) + 1) % static_cast<std::size_t>(n);
-    break;
-  }
+  m.array->recover(m.now());
   m.publish_counters();
   m.settle_virtual();
   return any;
@@ -456,16 +391,13 @@ void DriverSource::interrupt() { impl_->interrupted.store(true, std::memory_orde
 
 const std::vector<SensorInfo>& DriverSource::sensors() const { return impl_->info; }
 
-SensorCounters DriverSource::counters(int sensor) const {
+drivers::MpuCounters DriverSource::counters(int sensor) const {
   const Impl& m = *impl_;
-  if (!m.started || sensor < 0 || static_cast<std::size_t>(sensor) >= m.sensors.size()) return {};
-  const auto& c = m.sensors[static_cast<std::size_t>(sensor)]->counters;
-  SensorCounters out;
-  out.bad_transfer = c[0].load(std::memory_order_relaxed);
-  out.nack = c[1].load(std::memory_order_relaxed);
-  out.register_mismatch = c[2].load(std::memory_order_relaxed);
-  out.reset = c[3].load(std::memory_order_relaxed);
-  out.stuck = c[4].load(std::memory_order_relaxed);
+  drv::MpuCounters out;
+  if (!m.started || sensor < 0 || static_cast<std::size_t>(sensor) >= m.array->size()) return out;
+  const auto& c = m.counters[static_cast<std::size_t>(sensor)];
+  for (std::size_t k = 0; k < drv::kMpuCounterFields.size(); ++k)
+    out.*drv::kMpuCounterFields[k].member = c[k].load(std::memory_order_relaxed);
   return out;
 }
 
@@ -475,18 +407,17 @@ const char* DriverSource::name() const { return config::backend_name(impl_->cfg.
 
 const drivers::MpuDriver* DriverSource::driver(int sensor) const {
   const Impl& m = *impl_;
-  if (sensor < 0 || static_cast<std::size_t>(sensor) >= m.sensors.size()) return nullptr;
-  return m.sensors[static_cast<std::size_t>(sensor)]->driver.get();
+  if (!m.array || sensor < 0 || static_cast<std::size_t>(sensor) >= m.array->size()) return nullptr;
+  return &m.array->driver(static_cast<std::size_t>(sensor));
 }
 
 const drivers::MpuSample* DriverSource::last_sample(int sensor) const {
   const Impl& m = *impl_;
-  if (sensor < 0 || static_cast<std::size_t>(sensor) >= m.sensors.size()) return nullptr;
-  const Impl::Sensor& s = *m.sensors[static_cast<std::size_t>(sensor)];
-  return &m.groups[s.group].samples[s.bus];
+  if (!m.array || sensor < 0 || static_cast<std::size_t>(sensor) >= m.array->size()) return nullptr;
+  return &m.samples[static_cast<std::size_t>(sensor)];
 }
 
-std::uint64_t DriverSource::last_skew_ns() const { return impl_->skew_ns; }
+std::uint64_t DriverSource::last_skew_ns() const { return impl_->array ? impl_->array->last_skew_ns() : 0; }
 
 drivers::sim::SimMpu* DriverSource::sim_mpu(int sensor) {
   Impl& m = *impl_;

@@ -58,7 +58,7 @@ class DriverSource final : public AcquisitionSource {
   bool read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) override;
   void interrupt() override;
   const std::vector<SensorInfo>& sensors() const override;
-  SensorCounters counters(int sensor) const override;
+  drivers::MpuCounters counters(int sensor) const override;
   const char* name() const override;
   bool paces_itself() const override;
   void follow_acquisition_priority(int priority) override;

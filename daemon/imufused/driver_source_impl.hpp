@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -14,12 +15,11 @@
 #include "device_claim.hpp"
 #include "driver_source.hpp"
 #include "imufuse/drivers/bitbang_bus.hpp"
-#include "imufuse/drivers/bus_lane.hpp"
 #include "imufuse/drivers/gpiod_line_port.hpp"
 #include "imufuse/drivers/i2c_dev_bus.hpp"
 #include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
 #include "imufuse/drivers/mpu_driver.hpp"
-#include "imufuse/drivers/mpu_lockstep_reader.hpp"
+#include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/sim/sim_i2c_device.hpp"
 #include "imufuse/drivers/sim/sim_mpu.hpp"
 #include "imufuse/drivers/sim/sim_wire_port.hpp"
@@ -39,47 +39,6 @@ drivers::MpuModel model_hint(const config::SensorConfig& s);
 }  // namespace driver_source_detail
 
 struct DriverSource::Impl {
-  // One bus of the ParallelBus for a driver's bring-up, remembering how its
-  // last transfer failed so a sensor that does not come up can say why.
-  class Lane final : public drivers::RegisterBus {
-   public:
-    Lane(drivers::ParallelBus& bus, std::size_t index) : lane_(bus, index) {}
-    drivers::Transfer write_register(std::uint8_t address, std::uint8_t reg, std::uint8_t value) override {
-      return note(lane_.write_register(address, reg, value));
-    }
-    drivers::Transfer read_registers(std::uint8_t address, std::uint8_t reg, std::span<std::uint8_t> out) override {
-      return note(lane_.read_registers(address, reg, out));
-    }
-    drivers::BusStatus last_failure() const { return last_failure_; }
-
-   private:
-    drivers::Transfer note(drivers::Transfer t) {
-      if (!t.ok()) last_failure_ = t.status;
-      return t;
-    }
-    drivers::BusLane lane_;
-    drivers::BusStatus last_failure_ = drivers::BusStatus::ok;
-  };
-
-  // Sensors at one address, at most one per bus: read in lockstep.
-  struct Group {
-    std::uint8_t address = 0;
-    std::array<drivers::MpuDriver*, drivers::kMaxBuses> drivers{};
-    std::unique_ptr<drivers::MpuLockstepReader> reader;
-    std::array<drivers::MpuSample, drivers::kMaxBuses> samples{};
-  };
-
-  struct Sensor {
-    std::size_t bus = 0;
-    std::size_t group = 0;
-    Lane* lane = nullptr;
-    std::unique_ptr<drivers::MpuDriver> driver;
-    std::uint64_t due = 0;
-    bool was_running = false;
-    // Published after every cycle for the I/O thread.
-    std::array<std::atomic<std::uint64_t>, 5> counters{};
-  };
-
   explicit Impl(const config::DaemonConfig& c, const SimWireOptions& o) : cfg(c), sim(o) {}
 
   config::DaemonConfig cfg;
@@ -100,19 +59,18 @@ struct DriverSource::Impl {
   drivers::ParallelBus* bus = nullptr;
   std::vector<std::string> bus_names;
 
-  std::array<std::unique_ptr<Lane>, drivers::kMaxBuses> lanes{};
-  std::vector<std::unique_ptr<Sensor>> sensors;
-  std::vector<Group> groups;
+  std::optional<drivers::SensorArray> array;  // sensor i of the config is its sensor i
   std::vector<SensorInfo> info;
 
   // Cycle state: fixed sizes, nothing allocated after start().
   bool started = false;
   bool use_int = false;
+  std::array<drivers::MpuSample, fusion::kMaxSensors> samples{};
+  // Each sensor's counters, published after every cycle for the I/O thread.
+  std::array<std::array<std::atomic<std::uint64_t>, drivers::kMpuCounterFields.size()>, fusion::kMaxSensors> counters{};
   std::uint64_t period_ns = 5 * driver_source_detail::kMs;
   std::array<std::uint64_t, fusion::kMaxSensors> int_stamps{};
   std::array<std::uint64_t, fusion::kMaxSensors> int_latest{};
-  std::size_t step_next = 0;  // round robin over the sensors being re-initialised
-  std::uint64_t skew_ns = 0;
   std::atomic<bool> interrupted{false};
   // sim-wire: config faults (Dead -> NACK, Stuck -> frozen data) and when they start.
   std::vector<fusion::Fault> wire_faults;
@@ -134,7 +92,7 @@ struct DriverSource::Impl {
   std::size_t open_sim_wire();
 
   // --- start-up (driver_source.cpp) ---------------------------------------
-  void build_drivers();
+  void build_array();
   void bring_up();
   void check_sensors();
   void publish_counters();

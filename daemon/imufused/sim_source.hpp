@@ -15,7 +15,7 @@ class SimSource final : public AcquisitionSource {
   void start() override;
   bool read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) override;
   const std::vector<SensorInfo>& sensors() const override { return info_; }
-  SensorCounters counters(int) const override { return {}; }
+  drivers::MpuCounters counters(int) const override { return {}; }
   const char* name() const override { return "sim"; }
   void interrupt() override { interrupted_.store(true); }
 

@@ -2,6 +2,8 @@
 // with the daemon's driver, print what they are and a few lockstep samples.
 #include <time.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
@@ -9,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -20,9 +23,10 @@
 #include "imufuse/drivers/i2c_dev_bus.hpp"
 #include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
 #include "imufuse/drivers/monotonic_clock.hpp"
-#include "imufuse/drivers/mpu_array.hpp"
+#include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
 #include "imufuse/drivers/sim/vcd_trace.hpp"
+#include "imufuse/drivers/sim/virtual_clock.hpp"
 #include "quote.hpp"
 
 namespace imufuse::tools {
@@ -95,16 +99,24 @@ struct Backend {
   drv::ParallelBus* bus = nullptr;
   std::vector<std::string> bus_names;
 
-  std::uint64_t now() const { return wire ? wire->port().now_ns() : drv::monotonic_ns(); }
-
-  std::uint64_t sleep_until(std::uint64_t t) {
-    if (wire) return wire->sleep_until(t);
-    if (sim) return t;  // nothing real to wait for
-    const timespec ts{static_cast<time_t>(t / 1000000000ULL), static_cast<long>(t % 1000000000ULL)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    return drv::monotonic_ns();
+  // The engine's clock: virtual time on the simulators (the register-level
+  // one costs no time at all), CLOCK_MONOTONIC on hardware.
+  std::uint64_t now() const {
+    if (wire) return wire->port().now_ns();
+    return sim ? sim_clock.now() : drv::monotonic_ns();
   }
+  void sleep_until(std::uint64_t t) {
+    if (wire) {
+      wire->sleep_until(t);
+    } else if (sim) {
+      sim_clock.sleep_until(t);
+    } else {
+      const timespec ts{static_cast<time_t>(t / 1000000000ULL), static_cast<long>(t % 1000000000ULL)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+    }
+  }
+  drv::sim::VirtualClock sim_clock;
 
   const drv::BitBangStats* bitbang_stats() const {
     if (wire) return &wire->bus().stats();
@@ -253,7 +265,8 @@ const char* reg_name(std::uint8_t reg) {
 }
 
 std::string failure_text(const drv::MpuDriver& d) {
-  char buf[160];
+  const drv::MpuCounters& c = d.counters();
+  char buf[200];
   switch (d.failure()) {
     case drv::MpuFailure::wrong_who_am_i:
       std::snprintf(buf, sizeof buf, "answers at 0x%02X but WHO_AM_I is 0x%02X, not an MPU-60x0/9150/6500/9250/9255",
@@ -264,7 +277,7 @@ std::string failure_text(const drv::MpuDriver& d) {
     case drv::MpuFailure::none: break;
   }
   std::snprintf(buf, sizeof buf, "no sensor answers at 0x%02X (%" PRIu64 " NACKs, %" PRIu64 " failed transfers)",
-                d.address(), d.counters().nack, d.counters().bad_transfer);
+                d.address(), c.nack, c.bad_transfer);
   return buf;
 }
 
@@ -296,11 +309,10 @@ std::string no_sample_reason(const drv::MpuSample& s, const drv::MpuDriver* d, s
   return std::string("the sensor is not running: ") + drv::mpu_state_name(d->state());
 }
 
-void print_counters(std::size_t b, const drv::MpuDriver& d) {
-  const auto& c = d.counters();
-  std::printf("  bus %zu: bad_transfer %" PRIu64 " nack %" PRIu64 " register_mismatch %" PRIu64 " reset %" PRIu64
-              " stuck %" PRIu64 "\n",
-              b, c.bad_transfer, c.nack, c.register_mismatch, c.reset, c.stuck);
+void print_counters(std::size_t b, const drv::MpuCounters& c) {
+  std::printf("  bus %zu:", b);
+  for (const drv::MpuCounterField& f : drv::kMpuCounterFields) std::printf(" %s %" PRIu64, f.name, c.*f.member);
+  std::printf("\n");
 }
 
 int run(const Options& o) {
@@ -315,18 +327,19 @@ int run(const Options& o) {
   drv::MpuSettings settings;
   settings.sample_rate_hz = o.rate;
   settings.magnetometer = o.magnetometer;
-  drv::MpuArray sensors(*be.bus, (1U << n) - 1U, *model, settings);
+  const auto specs = drv::one_sensor_per_bus(n, *model, settings);
+  drv::SensorArray sensors(*be.bus, std::span(specs.data(), n));
   std::printf("backend: %s\n", be.description.c_str());
-  sensors.bring_up(be.now(), [&](std::uint64_t t) { return be.sleep_until(t); });
+  sensors.bring_up(be);
 
   int missing = 0;
   for (std::size_t b = 0; b < n; ++b) {
-    const auto& d = *sensors.driver(b);
+    const auto& d = sensors.driver(b);
     if (d.running()) {
       print_sensor(b, be, d);
     } else {
       ++missing;
-      std::fprintf(stderr, "imufuse probe: bus %zu [%s]: %s\n", b, be.bus_names[b].c_str(), failure_text(d).c_str());
+      std::fprintf(stderr, "imufuse probe: bus %zu [%s]: %s\n", b, be.bus_names[b].c_str(), failure_text(sensors.driver(b)).c_str());
     }
   }
   for (std::size_t b : resets) sim_mpu(be, b)->silent_reset();
@@ -336,8 +349,7 @@ int run(const Options& o) {
   const auto period = static_cast<std::uint64_t>(1e9 / o.rate);
   std::vector<drv::MpuSample> out(n);
   std::vector<std::uint64_t> stuck(n);  // each driver's stuck count, to tell when it changes
-  for (std::size_t b = 0; b < n; ++b)
-    if (const auto* d = sensors.driver(b)) stuck[b] = d->counters().stuck;
+  for (std::size_t b = 0; b < n; ++b) stuck[b] = sensors.counters(b).stuck;
   std::uint64_t next = be.now();
   const std::size_t int_lines = be.gpio_port ? be.gpio_port->data_ready_count() : 0;
   std::vector<std::uint64_t> int_stamps(int_lines);
@@ -352,14 +364,14 @@ int run(const Options& o) {
       }
       std::printf("\n");
     }
-    const std::uint32_t valid = sensors.reader().read(out);
-    std::printf("sample %d: skew %" PRIu64 " ns over %d sensors\n", i, sensors.reader().last_skew_ns(),
+    const std::uint32_t valid = sensors.read(out);
+    std::printf("sample %d: skew %" PRIu64 " ns over %d sensors\n", i, sensors.last_skew_ns(),
                 __builtin_popcount(valid));
     for (std::size_t b = 0; b < n; ++b) {
       const auto& s = out[b];
       if (s.status == drv::BusStatus::inactive) continue;
       if (!s.valid) {
-        std::printf("  bus %zu: no sample (%s)\n", b, no_sample_reason(s, sensors.driver(b), stuck[b]).c_str());
+        std::printf("  bus %zu: no sample (%s)\n", b, no_sample_reason(s, &sensors.driver(b), stuck[b]).c_str());
         continue;
       }
       std::printf("  bus %zu: t %" PRIu64 ".%09" PRIu64 " s +%.1f us  gyro %+.5f %+.5f %+.5f rad/s  accel %+.4f %+.4f %+.4f m/s^2  %.2f C\n",
@@ -367,7 +379,7 @@ int run(const Options& o) {
                   s.gyro[0], s.gyro[1], s.gyro[2], s.accel[0], s.accel[1], s.accel[2], s.temp_c);
     }
     // Sensors that fell out (a silent reset found by the re-check) come back up.
-    sensors.step(be.now());
+    sensors.recover(be.now());
     next += period;
     if (!int_lines) be.sleep_until(next);
   }
@@ -382,7 +394,7 @@ int run(const Options& o) {
   }
   if (be.i2c) std::printf("i2c: worst start skew between adapters %.1f us\n", be.i2c->max_skew_ns() / 1e3);
   std::printf("counters:\n");
-  for (std::size_t b = 0; b < n; ++b) print_counters(b, *sensors.driver(b));
+  for (std::size_t b = 0; b < n; ++b) print_counters(b, sensors.counters(b));
   if (be.trace) {
     be.wire->port().set_trace(nullptr);
     be.trace->close();

@@ -10,18 +10,18 @@ Transfer BusLane::write_register(std::uint8_t address, std::uint8_t reg, std::ui
   values[index_] = value;
   const std::size_t n = bus_.bus_count();
   bus_.write_register(1U << index_, address, reg, std::span(values.data(), n), std::span(results.data(), n));
-  return results[index_];
+  return note(results[index_]);
 }
 
 Transfer BusLane::read_registers(std::uint8_t address, std::uint8_t reg, std::span<std::uint8_t> out) {
   const std::size_t n = bus_.bus_count();
-  if (out.size() > kMaxBurst) return Transfer{BusStatus::io_error, 0, 0};
+  if (out.size() > kMaxBurst) return note(Transfer{BusStatus::io_error, 0, 0});
   std::array<std::uint8_t, kMaxBuses * kMaxBurst> buffer{};
   std::array<Transfer, kMaxBuses> results{};
   bus_.read_registers(1U << index_, address, reg, out.size(), std::span(buffer.data(), n * out.size()),
                       std::span(results.data(), n));
   std::copy_n(buffer.begin() + static_cast<std::ptrdiff_t>(index_ * out.size()), out.size(), out.begin());
-  return results[index_];
+  return note(results[index_]);
 }
 
 SequentialBusArray::SequentialBusArray(std::span<RegisterBus* const> buses)

@@ -15,7 +15,7 @@
 #include "../drivers/fake_i2c_kernel.hpp"
 #include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
 
-#include "imufuse/drivers/mpu_array.hpp"
+#include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
 
@@ -86,8 +86,9 @@ BENCHMARK(BM_SampleBurst)->Args({1, 400000})->Args({4, 400000})->Args({4, 100000
 void BM_LockstepReadCycle(benchmark::State& state) {
   const auto buses = static_cast<std::size_t>(state.range(0));
   drv::sim::SimWireArray sim(buses, drv::MpuModel::mpu9150, false, drv::BitBangTiming::for_rate(400000));
-  drv::MpuArray sensors(sim.bus(), sim.all(), drv::MpuModel::mpu9150, drv::MpuSettings{});
-  sensors.bring_up(0, [&](std::uint64_t t) { return sim.sleep_until(t); });
+  const auto specs = drv::one_sensor_per_bus(buses, drv::MpuModel::mpu9150, drv::MpuSettings{});
+  drv::SensorArray sensors(sim.bus(), std::span(specs.data(), buses));
+  sensors.bring_up(sim);
   if (sensors.running_mask() != sim.all()) {
     state.SkipWithError("bring-up failed");
     return;
@@ -95,8 +96,8 @@ void BM_LockstepReadCycle(benchmark::State& state) {
   std::array<drv::MpuSample, drv::kMaxBuses> out{};
   std::uint64_t valid = 0, skew = 0;
   for (auto _ : state) {
-    valid += static_cast<std::uint64_t>(__builtin_popcount(sensors.reader().read(out)));
-    skew = std::max(skew, sensors.reader().last_skew_ns());
+    valid += static_cast<std::uint64_t>(__builtin_popcount(sensors.read(out)));
+    skew = std::max(skew, sensors.last_skew_ns());
     // Keep virtual time moving like a 200 Hz loop, so the data changes.
     sim.sleep_until(sim.port().now_ns() + 5000000);
   }

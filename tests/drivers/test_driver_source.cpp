@@ -117,7 +117,7 @@ TEST(DriverSource, StartsFourSensorsAndReadsStaticValuesInSi) {
     }
   }
   for (int i = 0; i < 4; ++i) {
-    const SensorCounters k = src.counters(i);
+    const drv::MpuCounters k = src.counters(i);
     EXPECT_EQ(k.bad_transfer, 0U);
     EXPECT_EQ(k.reset, 0U);
   }
@@ -226,7 +226,7 @@ TEST(DriverSource, SilentResetIsFoundAndReinitialisedWhileOthersRun) {
   EXPECT_TRUE(back) << "sensor 3 did not come back";
   EXPECT_TRUE(went_invalid);
   EXPECT_EQ(others_invalid, 0);
-  const SensorCounters k = src.counters(3);
+  const drv::MpuCounters k = src.counters(3);
   EXPECT_EQ(k.reset, 1U);
   EXPECT_GE(k.register_mismatch + k.stuck, 1U);
   for (int i : {0, 1, 2}) EXPECT_EQ(src.counters(i).reset, 0U) << i;

@@ -8,9 +8,10 @@
 #include "imufuse/drivers/i2c_dev_bus.hpp"
 #include "imufuse/drivers/i2c_dev_parallel_bus.hpp"
 #include "imufuse/drivers/mpu_driver.hpp"
-#include "imufuse/drivers/mpu_array.hpp"
+#include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/sim/sim_mpu.hpp"
+#include "imufuse/drivers/sim/virtual_clock.hpp"
 
 namespace imufuse::drivers::test {
 namespace {
@@ -168,16 +169,17 @@ TEST(I2cDevParallelBus, ReadsEveryBusInParallelAndMeasuresTheSkew) {
 
 TEST(I2cDevParallelBus, OneFailingBusLeavesTheOthersAndLockstepReadingWorks) {
   FourAdapters f;
-  MpuArray sensors(*f.parallel, 0b1111, MpuModel::mpu6050, MpuSettings{});
-  sensors.bring_up(0, [](std::uint64_t t) { return t; });
+  const auto specs = one_sensor_per_bus(4, MpuModel::mpu6050, MpuSettings{});
+  SensorArray sensors(*f.parallel, std::span(specs.data(), 4));
+  sim::VirtualClock clock;
+  sensors.bring_up(clock);
   ASSERT_EQ(sensors.running_mask(), 0b1111U);
-  auto& reader = sensors.reader();
   std::array<MpuSample, 4> out{};
-  EXPECT_EQ(reader.read(out), 0b1111U);
+  EXPECT_EQ(sensors.read(out), 0b1111U);
   f.kernel.adapter(2).transfer_error = ETIMEDOUT;
-  EXPECT_EQ(reader.read(out), 0b1011U);
+  EXPECT_EQ(sensors.read(out), 0b1011U);
   EXPECT_EQ(out[2].status, BusStatus::timeout);
-  EXPECT_EQ(sensors.driver(2)->counters().bad_transfer, 2U);
+  EXPECT_EQ(sensors.counters(2).bad_transfer, 2U);
   EXPECT_NEAR(out[3].accel[2], 9.80665, 0.01);
 }
 

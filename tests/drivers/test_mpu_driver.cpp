@@ -1,4 +1,4 @@
-// The MPU driver on the register-level simulator (and, for lockstep, on the wire).
+// The MPU driver on the register-level simulator.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +7,6 @@
 
 #include "imufuse/drivers/bus_lane.hpp"
 #include "imufuse/drivers/mpu_driver.hpp"
-#include "imufuse/drivers/mpu_array.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
 #include "imufuse/drivers/sim/sim_register_bus.hpp"
 #include "wire_rig.hpp"
@@ -271,45 +270,6 @@ TEST(MpuDriver, MagnetometerAbsentOnA6050IsNotAnError) {
   bring_up(rig.driver);
   EXPECT_TRUE(rig.driver.running());
   EXPECT_FALSE(rig.driver.has_magnetometer());
-}
-
-TEST(MpuLockstepReader, FourRegisterLevelSensorsAndOneSilentReset) {
-  sim::SimRegisterArray sims(4, MpuModel::mpu9250);
-  auto& array = sims.bus();
-  MpuArray sensors(array, 0b1111, MpuModel::mpu6050, MpuSettings{});
-  sensors.bring_up(0, [](std::uint64_t t) { return t; });
-  ASSERT_EQ(sensors.running_mask(), 0b1111U);
-  auto& reader = sensors.reader();
-  std::array<MpuSample, 4> out{};
-  EXPECT_EQ(reader.read(out), 0b1111U);
-  sims.mpu(1).silent_reset();
-  for (int i = 0; i < 12; ++i) reader.read(out);
-  EXPECT_EQ(reader.running_mask(), 0b1101U);
-  EXPECT_EQ(reader.read(out), 0b1101U);
-  bring_up(*sensors.driver(1), 1000000000);
-  EXPECT_EQ(reader.read(out), 0b1111U);
-  EXPECT_EQ(sensors.driver(0)->counters().reset, 0U);
-  EXPECT_EQ(sensors.driver(1)->counters().reset, 1U);
-}
-
-TEST(MpuLockstepReader, FourWireLevelSensorsHaveZeroSkew) {
-  WireRig rig(4);
-  MpuArray sensors(*rig.bus, rig.all(), MpuModel::mpu9150, MpuSettings{});
-  sensors.bring_up(0, [&](std::uint64_t t) {
-    rig.port->wait_until_ns(t);
-    return rig.port->now_ns();
-  });
-  ASSERT_EQ(sensors.running_mask(), 0b1111U);
-  auto& reader = sensors.reader();
-  std::array<MpuSample, 4> out{};
-  for (int i = 0; i < 20; ++i) {
-    ASSERT_EQ(reader.read(out), 0b1111U);
-    EXPECT_EQ(reader.last_skew_ns(), 0U);
-    for (int b = 0; b < 4; ++b) {
-      EXPECT_EQ(out[b].t_start_ns, out[0].t_start_ns);
-      EXPECT_NEAR(out[b].accel[2], 9.80665, 0.02);
-    }
-  }
 }
 
 }  // namespace

@@ -47,7 +47,7 @@ class PriorityNotingSource final : public daemon::AcquisitionSource {
     policy_ = sched_getscheduler(0);
   }
   const std::vector<daemon::SensorInfo>& sensors() const override { return inner_.sensors(); }
-  daemon::SensorCounters counters(int i) const override { return inner_.counters(i); }
+  drivers::MpuCounters counters(int i) const override { return inner_.counters(i); }
   const char* name() const override { return "noting"; }
   std::atomic<int> followed{0};
   int priority_ = -1, policy_ = -1;

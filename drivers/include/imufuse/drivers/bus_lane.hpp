@@ -1,5 +1,7 @@
 // One bus of a ParallelBus seen as a RegisterBus, so a driver can be
 // initialised on its own bus while its siblings are read in lockstep later.
+// It remembers how its last failed transfer failed, so a sensor that does not
+// come up can say why.
 #pragma once
 
 #include <array>
@@ -17,10 +19,17 @@ class BusLane final : public RegisterBus {
   Transfer read_registers(std::uint8_t address, std::uint8_t reg, std::span<std::uint8_t> out) override;
 
   std::size_t index() const { return index_; }
+  BusStatus last_failure() const { return last_failure_; }
 
  private:
+  Transfer note(Transfer t) {
+    if (!t.ok()) last_failure_ = t.status;
+    return t;
+  }
+
   ParallelBus& bus_;
   std::size_t index_;
+  BusStatus last_failure_ = BusStatus::ok;
 };
 
 // The converse: N independent RegisterBus objects driven one after the other.

@@ -9,7 +9,7 @@
 // Running, each read cycle is one 14-byte burst plus one entry of the table
 // re-read; a mismatch (a sensor that silently reset) or stuck data sends the
 // driver back to reset. The read path also comes apart into next_check(),
-// accept_sample() and accept_check() so MpuLockstepReader can move several
+// accept_sample() and accept_check() so SensorArray can move several
 // sensors' bytes in one parallel transaction. No exceptions, no heap.
 #pragma once
 
@@ -18,21 +18,13 @@
 #include <span>
 
 #include "imufuse/drivers/mpu_config.hpp"
+#include "imufuse/drivers/mpu_counters.hpp"
 #include "imufuse/drivers/mpu_model.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/mpu_sample.hpp"
 #include "imufuse/drivers/register_bus.hpp"
 
 namespace imufuse::drivers {
-
-// Named error counters, as PX4's perf counters name them.
-struct MpuCounters {
-  std::uint64_t bad_transfer = 0;       // any transfer that did not complete
-  std::uint64_t nack = 0;               // of those, the ones NACKed
-  std::uint64_t register_mismatch = 0;  // a configuration register read back wrong
-  std::uint64_t reset = 0;              // re-initialisations after a fault (bring-up not counted)
-  std::uint64_t stuck = 0;              // runs of identical samples
-};
 
 enum class MpuState : std::uint8_t { reset, wait_reset, configure, magnetometer, running, failed };
 

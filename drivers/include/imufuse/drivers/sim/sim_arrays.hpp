@@ -42,7 +42,8 @@ class SimWireArray {
   BitBangBus<SimWirePort>& bus() { return *bus_; }
   std::uint32_t all() const { return (1U << count_) - 1U; }
 
-  // Advances virtual time to t (a "sleep" for MpuArray::bring_up).
+  // Virtual time: the array is SensorArray::bring_up's Clock.
+  std::uint64_t now() const { return port_->now_ns(); }
   std::uint64_t sleep_until(std::uint64_t t) {
     port_->wait_until_ns(t);
     return port_->now_ns();
