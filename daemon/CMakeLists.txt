@@ -15,7 +15,8 @@ find_package(tomlplusplus REQUIRED)
 file(GLOB IMUFUSE_CONFIG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/config/*.cpp)
 add_library(imufuse_config STATIC ${IMUFUSE_CONFIG_SOURCES})
 target_include_directories(imufuse_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/config)
-target_link_libraries(imufuse_config PUBLIC imufuse_fusion imufuse_codec tomlplusplus::tomlplusplus)
+# imufuse_drivers for the MPU's facts the acquisition checks go by (header-only use).
+target_link_libraries(imufuse_config PUBLIC imufuse_fusion imufuse_codec imufuse_drivers tomlplusplus::tomlplusplus)
 imufuse_warnings(imufuse_config)
 
 # The imufuse command-line tool: one cmd_<name>.cpp per subcommand.

@@ -234,6 +234,7 @@ void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefi
                  std::map<std::string, std::string>& positions) {
   Section sec(t, prefix, file);
   positions[prefix + "bus"] = sec.where("bus");
+  positions[prefix + "address"] = sec.where("address");
   sec.number("bus", s.bus, 0, 63);
   sec.number("address", s.address, 0x08, 0x77);
   sec.string("model", s.model);
@@ -265,53 +266,16 @@ void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefi
   sec.finish();
 }
 
-[[noreturn]] void fail_at(const std::string& where, const std::string& key, const std::string& msg) {
-  throw ConfigError(where + ": " + key + ": " + msg);
-}
-
-// Each sensor on a bus the backend has, and no two on one address of a bus.
-void check_buses(const DaemonConfig& c) {
-  std::size_t buses = 0;
-  std::string what;
-  if (c.backend == Backend::Gpio) {
-    buses = c.gpio.sda.size();
-    what = "acquisition.gpio.sda has " + std::to_string(buses) + (buses == 1 ? " line" : " lines");
-  } else if (c.backend == Backend::I2cDev) {
-    buses = c.i2c_buses.size();
-    what = "acquisition.i2cdev.buses lists " + std::to_string(buses);
-  } else {
-    return;  // the simulators have a bus for every sensor
-  }
-  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
-    const std::string key = "sensor[" + std::to_string(i) + "].bus";
-    const auto at = c.positions.find(key);
-    const std::string where = at != c.positions.end() ? at->second : c.source + ":1:1";
-    const SensorConfig& s = c.sensors[i];
-    if (static_cast<std::size_t>(s.bus) >= buses)
-      fail_at(where, key,
-              std::to_string(s.bus) + ", but " + what +
-                  (buses ? " (buses 0.." + std::to_string(buses - 1) + ")" : ": give one per bus"));
-    for (std::size_t j = 0; j < i; ++j)
-      if (c.sensors[j].bus == s.bus && c.sensors[j].address == s.address) {
-        char addr[8];
-        std::snprintf(addr, sizeof addr, "0x%02x", s.address);
-        fail_at(where, key,
-                std::to_string(s.bus) + " with address " + addr + " is also sensor[" + std::to_string(j) + "]'s");
-      }
-  }
-}
-
 DaemonConfig from_table(const toml::table& root, const std::string& file) {
   DaemonConfig c;
-  // Where each of acquisition.sim.faults stands: its sensor is checked once
-  // the sensors are known.
-  std::vector<toml::source_region> fault_at;
   c.source = file;
   c.sensors.clear();
   Section top(root, "", file);
 
   if (const toml::table* t = top.table("acquisition")) {
     Section s(*t, "acquisition.", file);
+    // Where the keys that check_acquisition() looks at stand.
+    for (const char* key : {"rate", "data_ready"}) c.positions[std::string("acquisition.") + key] = s.where(key);
     s.choice("backend", c.backend, {std::pair{"gpio", Backend::Gpio}, std::pair{"i2cdev", Backend::I2cDev},
                                      std::pair{"sim", Backend::Sim}, std::pair{"sim-wire", Backend::SimWire}});
     s.number("rate", c.rate_hz, 1, 8000);
@@ -321,15 +285,14 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     if (c.frozen_samples == 1) s.fail("frozen_samples", "must be 0 (off) or 2..1000: a run of one sample is no run");
     if (const toml::table* g = s.table("gpio")) {
       Section gs(*g, "acquisition.gpio.", file);
+      for (const char* key : {"scl", "sda", "int"}) c.positions[std::string("acquisition.gpio.") + key] = gs.where(key);
       gs.string("chip", c.gpio.chip);
       gs.lines("scl", c.gpio.scl);
       gs.lines("sda", c.gpio.sda);
       gs.lines("int", c.gpio.int_lines);
       gs.boolean("bias_pull_up", c.gpio.bias_pull_up);
-      gs.number("clock_hz", c.gpio.clock_hz, 1000, 1e6);
+      gs.number("clock_hz", c.gpio.clock_hz, 1000, 400000);
       gs.number("stretch_timeout", c.gpio.stretch_timeout_s, 1e-5, 10);
-      if (!c.gpio.sda.empty() && c.gpio.scl.size() != 1 && c.gpio.scl.size() != c.gpio.sda.size())
-        gs.fail("scl", "give one shared SCL line or one per SDA line");
       gs.finish();
     }
     if (const toml::table* m = s.table("sim")) {
@@ -345,14 +308,16 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
           const std::string text = *e.value<std::string>();
           std::optional<fusion::Fault> f = codec::parse_fault(text, fusion::kMaxSensors, &why);
           if (!f) ss.fail(e.source(), "faults", codec::quote(text) + ": " + why);
+          c.positions["acquisition.sim.faults[" + std::to_string(c.sim.faults.size()) + "]"] =
+              file + ":" + std::to_string(e.source().begin.line) + ":" + std::to_string(e.source().begin.column);
           c.sim.faults.push_back(*f);
-          fault_at.push_back(e.source());
         }
       }
       ss.finish();
     }
     if (const toml::table* i = s.table("i2cdev")) {
       Section is(*i, "acquisition.i2cdev.", file);
+      c.positions["acquisition.i2cdev.buses"] = is.where("buses");
       is.strings("buses", c.i2c_buses);
       is.finish();
     }
@@ -463,32 +428,10 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
   }
   top.finish();
 
-  if (c.sensors.empty()) {
-    if (c.backend == Backend::Sim || c.backend == Backend::SimWire) {
-      c.sensors = simulated_default().sensors;
-    } else {
-      throw ConfigError(file + ":1:1: sensor: no [[sensor]] tables: the " +
-                        std::string(backend_name(c.backend)) + " backend needs at least one");
-    }
-  }
-  check_buses(c);
-  for (std::size_t k = 0; k < c.sim.faults.size(); ++k) {
-    const fusion::Fault& f = c.sim.faults[k];
-    auto fail = [&](const std::string& msg) {
-      std::ostringstream s;
-      s << file << ":" << fault_at[k].begin.line << ":" << fault_at[k].begin.column << ": acquisition.sim.faults: "
-        << msg;
-      throw ConfigError(s.str());
-    };
-    if (c.backend != Backend::Sim && c.backend != Backend::SimWire)
-      fail("only the sim and sim-wire backends simulate faults");
-    if (f.sensor >= static_cast<int>(c.sensors.size()))
-      fail("sensor " + std::to_string(f.sensor) + " does not exist (sensors 0.." +
-           std::to_string(c.sensors.size() - 1) + ")");
-    if (c.backend == Backend::SimWire && f.kind != fusion::Fault::Kind::Dead && f.kind != fusion::Fault::Kind::Stuck)
-      fail("the sim-wire backend simulates dead and stuck sensors on the wire; bias, step, ramp and noise "
-           "need the sim backend");
-  }
+  if (c.sensors.empty() && (c.backend == Backend::Sim || c.backend == Backend::SimWire))
+    c.sensors = simulated_default().sensors;
+  c.positions.emplace("sensor", file + ":1:1");
+  check_acquisition(c);
   return c;
 }
 

@@ -146,6 +146,13 @@ struct DaemonConfig {
 // Parses a file / a string (name used in messages). Throws ConfigError.
 DaemonConfig load_config_file(const std::string& path);
 
+// The acquisition section's checks across keys (each backend's settings, the
+// sensors against its buses, the simulated faults against the sensors). The
+// loader runs them; so must whatever builds a DaemonConfig in code. Throws
+// ConfigError "WHERE: KEY: message", WHERE the key's FILE:LINE:COLUMN when
+// the config came from a file, else `source`.
+void check_acquisition(const DaemonConfig& c);
+
 // The checks of a loaded config against the machine it is on: the groups it
 // names. Throws ConfigError (FILE:LINE:COLUMN: KEY: ...) for what the daemon
 // would refuse; returns warnings for what it would run with. imufused runs it

@@ -25,20 +25,11 @@ namespace drv = imufuse::drivers;
 using config::Backend;
 using driver_source_detail::fail;
 using driver_source_detail::model_hint;
-using driver_source_detail::num;
 
 }  // namespace
 
 std::size_t DriverSource::Impl::open_gpio() {
   const auto& g = cfg.gpio;
-  if (g.sda.empty()) fail("acquisition.gpio.sda: no SDA lines given (one per bus)");
-  if (g.sda.size() > drv::kMaxBuses) fail("acquisition.gpio.sda: " + std::to_string(g.sda.size()) + " lines, at most 8 buses");
-  if (g.scl.size() != 1 && g.scl.size() != g.sda.size())
-    fail("acquisition.gpio.scl: give one shared SCL line or one per SDA line (" + std::to_string(g.sda.size()) + ")");
-  if (g.clock_hz > 400000) fail("acquisition.gpio.clock_hz: " + num(g.clock_hz) + " Hz is above I2C Fast mode (400000)");
-  if (use_int && g.int_lines.size() != cfg.sensors.size())
-    fail("acquisition.gpio.int: data_ready = \"int\" needs one INT line per sensor (" + std::to_string(cfg.sensors.size()) +
-         " sensors, " + std::to_string(g.int_lines.size()) + " lines)");
   drv::GpiodPortConfig pc;
   pc.chip = g.chip;
   pc.scl = g.scl;
@@ -84,10 +75,7 @@ std::size_t DriverSource::Impl::open_gpio() {
 }
 
 std::size_t DriverSource::Impl::open_i2cdev() {
-  if (use_int) fail("acquisition.data_ready: \"int\" is not available with the i2cdev backend (no INT lines); use \"timer\"");
   const auto& list = cfg.i2c_buses;
-  if (list.empty()) fail("acquisition.i2cdev.buses: no adapters given (e.g. [\"/dev/i2c-1\"])");
-  if (list.size() > drv::kMaxBuses) fail("acquisition.i2cdev.buses: " + std::to_string(list.size()) + " adapters, at most 8");
   std::vector<drv::I2cDevBus*> ptrs;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string key = "acquisition.i2cdev.buses[" + std::to_string(i) + "]: ";
@@ -125,7 +113,6 @@ void DriverSource::follow_acquisition_priority(int priority) {
 }
 
 std::size_t DriverSource::Impl::open_sim_wire() {
-  if (use_int) fail("acquisition.data_ready: \"int\" is not available with the sim-wire backend (no INT lines); use \"timer\"");
   std::size_t n = 0;
   for (const auto& s : cfg.sensors) n = std::max(n, static_cast<std::size_t>(s.bus) + 1);
   std::array<drv::sim::SimBusDevices*, drv::kMaxBuses> shared{};
@@ -156,13 +143,7 @@ std::size_t DriverSource::Impl::open_sim_wire() {
   for (std::size_t b = 0; b < n; ++b) bus_names.push_back("sim-wire" + std::to_string(b));
   catch_up_virtual();  // virtual time starts at CLOCK_MONOTONIC now
 
-  for (const auto& f : cfg.sim.faults) {
-    if (f.sensor < 0 || static_cast<std::size_t>(f.sensor) >= cfg.sensors.size())
-      fail("acquisition.sim.faults: sensor " + std::to_string(f.sensor) + " does not exist");
-    if (f.kind != fusion::Fault::Kind::Dead && f.kind != fusion::Fault::Kind::Stuck)
-      fail("acquisition.sim.faults: bias and noise faults need the sim backend; sim-wire has dead and stuck");
-    wire_faults.push_back(f);
-  }
+  wire_faults = cfg.sim.faults;
   wire_fault_done.assign(wire_faults.size(), false);
   if (sim.before_bring_up) {
     for (std::size_t i = 0; i < sim_mpus.size(); ++i) sim.before_bring_up(*sim_mpus[i], static_cast<int>(i));

@@ -25,7 +25,6 @@ using config::Backend;
 using driver_source_detail::fail;
 using driver_source_detail::kMs;
 using driver_source_detail::model_hint;
-using driver_source_detail::num;
 
 // A data-ready wait is cut into slices this long so interrupt() is seen soon.
 constexpr std::uint64_t kIntSliceNs = 10 * kMs;
@@ -84,12 +83,6 @@ SensorInfo info_for(const config::SensorConfig& s, drv::MpuModel model, const st
 namespace driver_source_detail {
 
 [[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
-
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
 
 // The configured part, or for "auto" the one WHO_AM_I 0x68 is taken for: a
 // 6050, or a 9150 when its magnetometer is asked for. Other WHO_AM_I values
@@ -298,36 +291,10 @@ void DriverSource::start() {
   Impl& m = *impl_;
   if (m.started) fail(std::string("acquisition.backend: ") + name() + " source started twice");
   const auto& cfg = m.cfg;
-  if (cfg.sensors.empty()) fail("sensor: no [[sensor]] tables");
-  if (cfg.sensors.size() > static_cast<std::size_t>(fusion::kMaxSensors))
-    fail("sensor: " + std::to_string(cfg.sensors.size()) + " sensors, at most " + std::to_string(fusion::kMaxSensors));
-  if (!(cfg.rate_hz > 0) || cfg.rate_hz > drv::mpu::kInternalRateHz)
-    fail("acquisition.rate: " + num(cfg.rate_hz) + " Hz; the MPU outputs at most 1000 Hz");
-  if (cfg.data_ready != "timer" && cfg.data_ready != "int")
-    fail("acquisition.data_ready: \"" + cfg.data_ready + "\" is not \"timer\" or \"int\"");
+  config::check_acquisition(cfg);  // a config built in code has not been through the loader
   m.use_int = cfg.data_ready == "int";
   m.period_ns = static_cast<std::uint64_t>(1e9 / cfg.rate_hz);
-  for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
-    const auto& s = cfg.sensors[i];
-    if (s.bus < 0 || static_cast<std::size_t>(s.bus) >= drv::kMaxBuses)
-      fail("sensor[" + std::to_string(i) + "].bus: " + std::to_string(s.bus) + "; buses are 0..7");
-    if (s.address < 0x08 || s.address > 0x77)
-      fail("sensor[" + std::to_string(i) + "].address: " + hex2(s.address) + " is not a 7-bit device address");
-    for (std::size_t j = 0; j < i; ++j) {
-      if (cfg.sensors[j].bus == s.bus && cfg.sensors[j].address == s.address)
-        fail("sensor[" + std::to_string(i) + "]: bus " + std::to_string(s.bus) + ", address " + hex2(s.address) +
-             " is also sensor[" + std::to_string(j) + "]");
-    }
-  }
-
-  const std::size_t buses = m.open_backend();
-  for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
-    if (static_cast<std::size_t>(cfg.sensors[i].bus) >= buses) {
-      const char* what = cfg.backend == Backend::Gpio ? "acquisition.gpio.sda has" : "acquisition.i2cdev.buses lists";
-      fail("sensor[" + std::to_string(i) + "].bus: " + std::to_string(cfg.sensors[i].bus) + ", but " + what + " " +
-           std::to_string(buses) + " (buses 0.." + std::to_string(buses - 1) + ")");
-    }
-  }
+  m.open_backend();
   m.build_array();
   m.bring_up();
   m.check_sensors();

@@ -33,7 +33,6 @@ inline constexpr std::uint64_t kMs = 1000000ULL;
 
 // Configuration errors leave start() as one-line std::runtime_errors.
 [[noreturn]] void fail(const std::string& message);
-std::string num(double v);
 drivers::MpuModel model_hint(const config::SensorConfig& s);
 
 }  // namespace driver_source_detail

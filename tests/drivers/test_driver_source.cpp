@@ -366,22 +366,12 @@ TEST(DriverSource, TwoSensorsOnOneBusAtTwoAddresses) {
 
 TEST(DriverSource, ConfigErrorsNameTheKey) {
   {
+    // A config built in code goes through the config's own rules (their
+    // cases are in Config.AcquisitionRules*).
     auto cfg = wire_config(2);
     cfg.sensors[1].bus = 0;
     DriverSource src(cfg);
-    EXPECT_EQ(start_error(src), "sensor[1]: bus 0, address 0x68 is also sensor[0]");
-  }
-  {
-    auto cfg = wire_config(1);
-    cfg.data_ready = "int";
-    DriverSource src(cfg);
-    EXPECT_EQ(start_error(src).rfind("acquisition.data_ready: \"int\" is not available with the sim-wire backend", 0), 0U);
-  }
-  {
-    auto cfg = wire_config(1);
-    cfg.rate_hz = 2000;
-    DriverSource src(cfg);
-    EXPECT_EQ(start_error(src), "acquisition.rate: 2000 Hz; the MPU outputs at most 1000 Hz");
+    EXPECT_EQ(start_error(src), "(built-in defaults): sensor[1].bus: 0 with address 0x68 is also sensor[0]'s");
   }
   {
     auto cfg = wire_config(1);
@@ -392,10 +382,9 @@ TEST(DriverSource, ConfigErrorsNameTheKey) {
               "acquisition.i2cdev.buses[0]: /dev/i2c-imufuse-missing not found (is i2c-dev loaded? modprobe i2c-dev)");
   }
   {
-    auto cfg = wire_config(2);
+    auto cfg = wire_config(1);
     cfg.backend = config::Backend::I2cDev;
     cfg.i2c_buses = {"/dev/null"};
-    cfg.sensors[1].bus = 1;
     DriverSource src(cfg);
     // /dev/null opens but answers no I2C_FUNCS: the adapter is named.
     const std::string e = start_error(src);
@@ -432,21 +421,6 @@ TEST(DriverSource, ConfigErrorsNameTheKey) {
     DriverSource src(cfg);
     EXPECT_EQ(start_error(src), "acquisition.gpio.chip: GPIO chip gpiochip-imufuse-missing not found");
   }
-  {
-    auto cfg = wire_config(1);
-    cfg.backend = config::Backend::Gpio;
-    cfg.gpio.scl = {2};
-    cfg.gpio.sda = {3};
-    cfg.data_ready = "int";
-    DriverSource src(cfg);
-    EXPECT_EQ(start_error(src), "acquisition.gpio.int: data_ready = \"int\" needs one INT line per sensor (1 sensors, 0 lines)");
-  }
-  {
-    auto cfg = wire_config(1);
-    cfg.backend = config::Backend::Gpio;
-    DriverSource src(cfg);
-    EXPECT_EQ(start_error(src), "acquisition.gpio.sda: no SDA lines given (one per bus)");
-  }
   auto cfg = wire_config(1);
   cfg.backend = config::Backend::Sim;
   EXPECT_THROW(make_driver_source(cfg), std::invalid_argument);
@@ -463,12 +437,6 @@ TEST(DriverSource, ConfigFaultsRunOnTheWire) {
   ASSERT_NO_THROW(src.start());
   EXPECT_TRUE(read_until(src, [](const Cycle& c) { return valid(c, 0) && !valid(c, 1); }, 500));
   EXPECT_GE(src.counters(1).nack, 1U);
-  fusion::Fault bias;
-  bias.kind = fusion::Fault::Kind::Bias;
-  auto bad = wire_config(1);
-  bad.sim.faults.push_back(bias);
-  DriverSource src2(bad);
-  EXPECT_EQ(start_error(src2).rfind("acquisition.sim.faults: ", 0), 0U);
 }
 
 }  // namespace

@@ -251,6 +251,83 @@ TEST(Config, ASensorOnABusTheBackendLacksIsRefusedAtItsBusKey) {
             "test.conf:6:7: sensor[0].bus: 1, but acquisition.i2cdev.buses lists 1 (buses 0..0)");
 }
 
+// What check_acquisition() refuses, on a config built in code as probe's
+// --backend and the tests build them: the message starts at its source.
+TEST(Config, AcquisitionRulesHoldForAConfigBuiltInCode) {
+  auto wire = [] {
+    DaemonConfig c;
+    c.source = "code";
+    c.backend = Backend::SimWire;
+    c.sensors.resize(2);
+    c.sensors[1].bus = 1;
+    return c;
+  };
+  auto error = [](const DaemonConfig& c) {
+    try {
+      check_acquisition(c);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_EQ(error(wire()), "");
+  DaemonConfig c = wire();
+  c.sensors[1].bus = 0;
+  EXPECT_EQ(error(c), "code: sensor[1].bus: 0 with address 0x68 is also sensor[0]'s");
+  c = wire();
+  c.sensors[1].bus = 8;
+  EXPECT_EQ(error(c), "code: sensor[1].bus: 8, but the sim-wire backend has 8 buses (buses 0..7)");
+  c = wire();
+  c.sensors[0].address = 0x05;
+  EXPECT_EQ(error(c), "code: sensor[0].address: 0x05 is not a 7-bit device address");
+  c = wire();
+  c.sensors.clear();
+  EXPECT_EQ(error(c), "code: sensor: no [[sensor]] tables: the sim-wire backend needs at least one");
+  c = wire();
+  c.rate_hz = 2000;
+  EXPECT_EQ(error(c), "code: acquisition.rate: 2000 Hz; the MPU outputs at most 1000 Hz");
+  c.backend = Backend::Sim;
+  EXPECT_EQ(error(c), "") << "the register-free simulator has no MPU limit";
+  c = wire();
+  c.data_ready = "int";
+  EXPECT_EQ(error(c), "code: acquisition.data_ready: \"int\" is not available with the sim-wire backend (no INT "
+                      "lines); use \"timer\"");
+  c.backend = Backend::Gpio;
+  c.gpio.scl = {2};
+  c.gpio.sda = {3, 4};
+  EXPECT_EQ(error(c), "code: acquisition.gpio.int: data_ready = \"int\" needs one INT line per sensor (2 sensors, 0 lines)");
+  c.sensors.resize(1);
+  c.gpio.int_lines = {7, 8};
+  EXPECT_EQ(error(c), "code: acquisition.gpio.int: data_ready = \"int\" needs one INT line per sensor (1 sensor, 2 lines)");
+  c.gpio.int_lines = {7};
+  EXPECT_EQ(error(c), "");
+  c.gpio.scl = {1, 2, 3};
+  EXPECT_EQ(error(c), "code: acquisition.gpio.scl: give one shared SCL line or one per SDA line (2)");
+  c = wire();
+  c.backend = Backend::I2cDev;
+  c.i2c_buses.assign(9, "/dev/i2c-1");
+  EXPECT_EQ(error(c), "code: acquisition.i2cdev.buses: 9 adapters, at most 8");
+  c = wire();
+  fusion::Fault bias;
+  bias.kind = fusion::Fault::Kind::Bias;
+  c.sim.faults.push_back(bias);
+  EXPECT_EQ(error(c), "code: acquisition.sim.faults: the sim-wire backend simulates dead and stuck sensors on the "
+                      "wire; bias, step, ramp and noise need the sim backend");
+  c.sim.faults[0].sensor = 2;
+  EXPECT_EQ(error(c), "code: acquisition.sim.faults: sensor 2 does not exist (sensors 0..1)");
+}
+
+TEST(Config, AcquisitionRulesNameTheLineInAFile) {
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"sim-wire\"\nrate = 2000\n"),
+            "test.conf:3:8: acquisition.rate: 2000 Hz; the MPU outputs at most 1000 Hz");
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"sim-wire\"\ndata_ready = \"int\"\n"),
+            "test.conf:3:14: acquisition.data_ready: \"int\" is not available with the sim-wire backend (no INT "
+            "lines); use \"timer\"");
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"gpio\"\n[acquisition.gpio]\nscl = [1, 2, 3]\nsda = [2, 3]\n"
+                     "[[sensor]]\nbus = 0\n"),
+            "test.conf:4:7: acquisition.gpio.scl: give one shared SCL line or one per SDA line (2)");
+}
+
 TEST(Config, TheHostCheckRefusesAMissingSocketGroupAndWarnsOfAMissingAdminGroup) {
   const DaemonConfig missing =
       parse_config("[socket]\ngroup = \"imufuse-no-such-group\"\nadmin_group = \"root\"\n", "t.conf");

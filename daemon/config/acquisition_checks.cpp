@@ -1,0 +1,130 @@
+// The acquisition section's checks across keys: each backend's own settings,
+// the sensors against the buses the backend has, and the simulated faults
+// against the sensors. The loader runs them on every file, and whatever
+// builds a DaemonConfig in code (probe's --backend, the tests) runs them
+// through check_acquisition(), so each rule lives here once, under its key.
+#include <cstdio>
+#include <string>
+
+#include "daemon_config.hpp"
+#include "imufuse/drivers/mpu_registers.hpp"
+#include "imufuse/drivers/parallel_bus.hpp"
+
+namespace imufuse::config {
+namespace {
+
+class Checker {
+ public:
+  explicit Checker(const DaemonConfig& c) : c_(c) {}
+
+  // FILE:LINE:COLUMN of `key` when the config came from a file, else its source.
+  std::string where(const std::string& key) const {
+    const auto at = c_.positions.find(key);
+    return at != c_.positions.end() ? at->second : c_.source;
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& msg) const {
+    throw ConfigError(where(key) + ": " + key + ": " + msg);
+  }
+
+ private:
+  const DaemonConfig& c_;
+};
+
+std::string count(std::size_t n, const char* noun) {
+  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
+}
+
+std::string hex2(unsigned v) {
+  char b[8];
+  std::snprintf(b, sizeof b, "0x%02x", v & 0xFFU);
+  return b;
+}
+
+bool has_mpu_bus(Backend b) { return b != Backend::Sim; }
+
+void check_backend(const DaemonConfig& c, const Checker& k) {
+  const std::size_t max = drivers::kMaxBuses;
+  if (has_mpu_bus(c.backend) && c.rate_hz > drivers::mpu::kInternalRateHz) {
+    char r[32];
+    std::snprintf(r, sizeof r, "%g", c.rate_hz);
+    k.fail("acquisition.rate", std::string(r) + " Hz; the MPU outputs at most 1000 Hz");
+  }
+  if (c.data_ready == "int" && c.backend != Backend::Gpio)
+    k.fail("acquisition.data_ready", std::string("\"int\" is not available with the ") + backend_name(c.backend) +
+                                         " backend (no INT lines); use \"timer\"");
+  const GpioConfig& g = c.gpio;
+  // The gpio table must make sense whichever backend runs: it is the board's wiring.
+  if ((c.backend == Backend::Gpio || !g.sda.empty()) && g.scl.size() != 1 && g.scl.size() != g.sda.size())
+    k.fail("acquisition.gpio.scl", "give one shared SCL line or one per SDA line (" + std::to_string(g.sda.size()) + ")");
+  if (c.backend == Backend::Gpio) {
+    if (g.sda.empty()) k.fail("acquisition.gpio.sda", "no SDA lines given (one per bus)");
+    if (g.sda.size() > max) k.fail("acquisition.gpio.sda", std::to_string(g.sda.size()) + " lines, at most 8 buses");
+    if (c.data_ready == "int" && g.int_lines.size() != c.sensors.size())
+      k.fail("acquisition.gpio.int", "data_ready = \"int\" needs one INT line per sensor (" +
+                                         count(c.sensors.size(), "sensor") + ", " +
+                                         count(g.int_lines.size(), "line") + ")");
+  }
+  if (c.backend == Backend::I2cDev) {
+    if (c.i2c_buses.empty()) k.fail("acquisition.i2cdev.buses", "no adapters given (e.g. [\"/dev/i2c-1\"])");
+    if (c.i2c_buses.size() > max)
+      k.fail("acquisition.i2cdev.buses", std::to_string(c.i2c_buses.size()) + " adapters, at most 8");
+  }
+}
+
+// Each sensor on a bus the backend has, and no two on one address of a bus.
+void check_sensors(const DaemonConfig& c, const Checker& k) {
+  if (c.sensors.empty())
+    k.fail("sensor", std::string("no [[sensor]] tables: the ") + backend_name(c.backend) + " backend needs at least one");
+  if (c.sensors.size() > static_cast<std::size_t>(fusion::kMaxSensors))
+    k.fail("sensor", std::to_string(c.sensors.size()) + " sensors, at most " + std::to_string(fusion::kMaxSensors));
+  std::size_t buses = drivers::kMaxBuses;  // the simulators have a bus for every sensor
+  std::string what = std::string("the ") + backend_name(c.backend) + " backend has 8 buses";
+  if (c.backend == Backend::Gpio) {
+    buses = c.gpio.sda.size();
+    what = "acquisition.gpio.sda has " + count(buses, "line");
+  } else if (c.backend == Backend::I2cDev) {
+    buses = c.i2c_buses.size();
+    what = "acquisition.i2cdev.buses lists " + std::to_string(buses);
+  }
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const std::string key = "sensor[" + std::to_string(i) + "].bus";
+    const SensorConfig& s = c.sensors[i];
+    if (s.bus < 0 || (has_mpu_bus(c.backend) && static_cast<std::size_t>(s.bus) >= buses))
+      k.fail(key, std::to_string(s.bus) + ", but " + what +
+                      (buses ? " (buses 0.." + std::to_string(buses - 1) + ")" : ": give one per bus"));
+    if (s.address < 0x08 || s.address > 0x77)
+      k.fail("sensor[" + std::to_string(i) + "].address", hex2(s.address) + " is not a 7-bit device address");
+    for (std::size_t j = 0; j < i; ++j)
+      if (c.sensors[j].bus == s.bus && c.sensors[j].address == s.address)
+        k.fail(key, std::to_string(s.bus) + " with address " + hex2(s.address) + " is also sensor[" +
+                        std::to_string(j) + "]'s");
+  }
+}
+
+void check_faults(const DaemonConfig& c, const Checker& k) {
+  for (std::size_t i = 0; i < c.sim.faults.size(); ++i) {
+    const fusion::Fault& f = c.sim.faults[i];
+    const std::string key = "acquisition.sim.faults[" + std::to_string(i) + "]";
+    auto fail = [&](const std::string& msg) { throw ConfigError(k.where(key) + ": acquisition.sim.faults: " + msg); };
+    if (c.backend != Backend::Sim && c.backend != Backend::SimWire) fail("only the sim and sim-wire backends simulate faults");
+    if (f.sensor < 0 || f.sensor >= static_cast<int>(c.sensors.size()))
+      fail("sensor " + std::to_string(f.sensor) + " does not exist (sensors 0.." + std::to_string(c.sensors.size() - 1) +
+           ")");
+    if (c.backend == Backend::SimWire && f.kind != fusion::Fault::Kind::Dead && f.kind != fusion::Fault::Kind::Stuck)
+      fail("the sim-wire backend simulates dead and stuck sensors on the wire; bias, step, ramp and noise "
+           "need the sim backend");
+  }
+}
+
+}  // namespace
+
+void check_acquisition(const DaemonConfig& c) {
+  const Checker k(c);
+  // The sensors first: a sensor on a bus the backend lacks is better told at
+  // the sensor's own line.
+  check_sensors(c, k);
+  check_backend(c, k);
+  check_faults(c, k);
+}
+
+}  // namespace imufuse::config
