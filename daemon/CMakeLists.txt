@@ -19,13 +19,21 @@ target_include_directories(imufuse_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/con
 target_link_libraries(imufuse_config PUBLIC imufuse_fusion imufuse_codec imufuse_drivers tomlplusplus::tomlplusplus)
 imufuse_warnings(imufuse_config)
 
+# The buses a sensor array runs on, opened from imufused.conf, and the words
+# for a sensor that did not come up: shared by the daemon and `imufuse probe`.
+file(GLOB IMUFUSE_HARDWARE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hardware/*.cpp)
+add_library(imufuse_hardware STATIC ${IMUFUSE_HARDWARE_SOURCES})
+target_include_directories(imufuse_hardware PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/hardware)
+target_link_libraries(imufuse_hardware PUBLIC imufuse_config imufuse_drivers)
+imufuse_warnings(imufuse_hardware)
+
 # The imufuse command-line tool: one cmd_<name>.cpp per subcommand.
 # Everything but main goes into a library so tests can call the commands in-process.
 file(GLOB IMUFUSE_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp)
 list(FILTER IMUFUSE_TOOL_SOURCES EXCLUDE REGEX ".*/imufuse_main\\.cpp$")
 add_library(imufuse_tools STATIC ${IMUFUSE_TOOL_SOURCES})
 target_include_directories(imufuse_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/tools)
-target_link_libraries(imufuse_tools PUBLIC imufuse_fusion imufuse_codec imufuse_config imufuse_drivers
+target_link_libraries(imufuse_tools PUBLIC imufuse_fusion imufuse_codec imufuse_config imufuse_hardware
                       Boost::program_options PkgConfig::FREETYPE PkgConfig::LIBPNG tomlplusplus::tomlplusplus)
 imufuse_warnings(imufuse_tools)
 
@@ -43,7 +51,7 @@ file(GLOB IMUFUSED_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/imufuse
 list(FILTER IMUFUSED_SOURCES EXCLUDE REGEX ".*/imufused_main\\.cpp$")
 add_library(imufused_core STATIC ${IMUFUSED_SOURCES})
 target_include_directories(imufused_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/imufused)
-target_link_libraries(imufused_core PUBLIC imufuse_fusion imufuse_codec imufuse_config imufuse_drivers
+target_link_libraries(imufused_core PUBLIC imufuse_fusion imufuse_codec imufuse_config imufuse_hardware
                       PkgConfig::SYSTEMD Threads::Threads)
 target_compile_definitions(imufused_core PRIVATE IMUFUSE_VERSION="${PROJECT_VERSION}")
 imufuse_warnings(imufused_core)

@@ -170,6 +170,18 @@ DaemonConfig simulated_default();
 
 const char* backend_name(Backend b);
 
+// `imufuse probe --backend SPEC` as a config: the backend and one sensor a bus
+//   gpio:CHIP:scl=A[,B..]:sda=C,D,..[:int=G,H,..][:pullup]
+//   i2c:/dev/i2c-1,/dev/i2c-2,...
+//   sim[:N]  sim-wire[:N][:shared-scl]
+// (source "--backend SPEC"). Throws ConfigError "--backend: why" for a
+// malformed one; check_acquisition() judges the rest.
+struct BackendSpec {
+  DaemonConfig config;
+  bool shared_scl = false;  // sim-wire: one simulated SCL line for every bus
+};
+BackendSpec parse_backend_spec(const std::string& spec);
+
 // The fusion pipeline's configuration. Sensors without noise densities take
 // `fallback_density` (per sensor, channel_index order), if given.
 // Throws ConfigError naming the first sensor lacking a noise density.

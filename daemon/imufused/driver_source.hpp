@@ -1,23 +1,9 @@
-// The hardware-backed acquisition sources (SPEC §3, §4): the MPU driver of
-// imufuse_drivers behind the daemon's AcquisitionSource, on
-//   gpio      lockstep bit-banged I2C on libgpiod lines,
-//   i2cdev    /dev/i2c-N adapters read in parallel (one worker per adapter),
-//   sim-wire  the wire-level simulated port driven by the same bit-bang
-//             engine, so the daemon runs the whole hardware path with no
-//             hardware.
-//
-// Sensors that share an address form one lockstep group (normally all of
-// them: one MPU at 0x68 per bus); each group is read with one parallel
-// 14-byte burst per cycle, plus the drivers' one-entry configuration
-// re-check. A second sensor on a bus (AD0 high, 0x69) is a second group.
-//
-// sim-wire runs its virtual clock in step with real time: the virtual clock
-// is set to CLOCK_MONOTONIC before every transaction, and read() (and the
-// bring-up) then sleeps until real time has caught up with the bus time the
-// transaction took in virtual time. So a sim-wire read takes as long as the
-// same read on real lines (about 0.4 ms for a 4-bus burst at 400 kHz), and
-// its timestamps are CLOCK_MONOTONIC values, comparable with everything else
-// in the daemon and never in the future.
+// The hardware-backed acquisition source (SPEC §3, §4): an adapter from the
+// sensor-array engine of imufuse_drivers, on the buses hardware::ArrayBackend
+// opens (gpio, i2cdev or sim-wire), to the daemon's AcquisitionSource. The
+// engine does bring-up, the lockstep cycle, re-initialisation and the
+// counters; this adds the data-ready wait on INT lines, SI samples for the
+// pipeline, and counters another thread may read.
 #pragma once
 
 #include <cstdint>
@@ -25,6 +11,7 @@
 #include <memory>
 
 #include "acquisition_source.hpp"
+#include "array_backend.hpp"
 
 namespace imufuse::drivers {
 class MpuDriver;
@@ -37,15 +24,8 @@ class SimWirePort;
 
 namespace imufuse::daemon {
 
-// What sits on the simulated buses of sim-wire (tests and benchmarks; the
-// daemon uses the defaults: one simulated MPU per configured sensor).
-struct SimWireOptions {
-  std::uint32_t empty_buses = 0;  // bit b: nothing is wired to bus b, so nothing answers there
-  bool shared_scl = false;        // one SCL line for every bus, as on the reference board
-  double clock_hz = 400000;       // bit-bang target
-  // Called for every sensor's simulated part before bring-up (fault injection).
-  std::function<void(drivers::sim::SimMpu&, int sensor)> before_bring_up;
-};
+// What sits on the simulated buses of sim-wire (tests and benchmarks).
+using hardware::SimWireOptions;
 
 class DriverSource final : public AcquisitionSource {
  public:

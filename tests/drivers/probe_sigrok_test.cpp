@@ -1,7 +1,6 @@
 // `imufuse probe` end to end: the sim-wire trace decoded by sigrok-cli's i2c
 // decoder on every bus, and the one-line errors of the command.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -11,64 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "probe_run.hpp"
+
 namespace {
 
-struct Ran {
-  int status = -1;
-  std::string out, err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// A file the test writes under ::testing::TempDir(), named per process (ctest
-// runs these tests in parallel processes). Removed when the test ends, unless
-// it failed: then it is kept, and its path printed, to be looked at.
-class ScratchFile {
- public:
-  ScratchFile(const std::string& stem, const std::string& extension)
-      : path_(::testing::TempDir() + stem + "_" + std::to_string(getpid()) + extension) {}
-  ~ScratchFile() {
-    if (::testing::Test::HasFailure()) {
-      std::printf("kept %s\n", path_.c_str());
-    } else {
-      std::remove(path_.c_str());
-    }
-  }
-  ScratchFile(const ScratchFile&) = delete;
-  ScratchFile& operator=(const ScratchFile&) = delete;
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
-Ran run(const std::string& cmd) {
-  // Only the capture: what it held is in the result, so it goes either way.
-  const std::string stem = ::testing::TempDir() + "probe_" + std::to_string(getpid());
-  const std::string out = stem + ".out", err = stem + ".err";
-  const int rc = std::system((cmd + " >" + out + " 2>" + err).c_str());
-  Ran r;
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  r.out = slurp(out);
-  r.err = slurp(err);
-  std::remove(out.c_str());
-  std::remove(err.c_str());
-  return r;
-}
-
-std::string probe(const std::string& args) { return std::string(IMUFUSE_BIN) + " probe " + args; }
-
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> v;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);) v.push_back(l);
-  return v;
-}
+using namespace imufuse::test;
 
 // Annotations of one decoder instance ("i2c-1: Data read: 3B" -> "Data read: 3B").
 std::map<std::string, std::vector<std::string>> by_decoder(const std::string& text) {
@@ -162,7 +108,7 @@ TEST(ProbeSigrok, SimWireTraceDecodesAsFourLockstepSampleReads) {
 TEST(ProbeCommand, HelpWorks) {
   const Ran r = run(probe("--help"));
   EXPECT_EQ(r.status, 0);
-  EXPECT_NE(r.out.find("usage: imufuse probe --backend SPEC"), std::string::npos);
+  EXPECT_NE(r.out.find("usage: imufuse probe (--backend SPEC | --config FILE)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--trace-vcd"), std::string::npos);
 }
 
@@ -177,13 +123,16 @@ TEST(ProbeCommand, RegisterLevelSimulatorReportsModelAndSamples) {
 TEST(ProbeCommand, MissingGpioChipIsOneClearLine) {
   const Ran r = run(probe("--backend gpio:gpiochip-imufuse-none:scl=2:sda=3,4,5,6"));
   EXPECT_EQ(r.status, 66);
-  EXPECT_EQ(r.err, "imufuse probe: GPIO chip gpiochip-imufuse-none not found\n");
+  // The daemon's words, key included: probe opens the hardware the way it does.
+  EXPECT_EQ(r.err, "imufuse probe: acquisition.gpio.chip: GPIO chip gpiochip-imufuse-none not found\n");
 }
 
 TEST(ProbeCommand, MissingI2cAdapterIsOneClearLine) {
   const Ran r = run(probe("--backend i2c:/dev/i2c-imufuse-none"));
   EXPECT_EQ(r.status, 66);
-  EXPECT_EQ(r.err, "imufuse probe: /dev/i2c-imufuse-none not found (is i2c-dev loaded? modprobe i2c-dev)\n");
+  EXPECT_EQ(r.err,
+            "imufuse probe: acquisition.i2cdev.buses[0]: /dev/i2c-imufuse-none not found (is i2c-dev loaded? modprobe "
+            "i2c-dev)\n");
 }
 
 TEST(ProbeCommand, SensorThatDoesNotAnswerIsNamedAndTheOthersStillRead) {
@@ -191,7 +140,7 @@ TEST(ProbeCommand, SensorThatDoesNotAnswerIsNamedAndTheOthersStillRead) {
   EXPECT_EQ(r.status, 66);
   const auto err = lines(r.err);
   ASSERT_EQ(err.size(), 2U) << r.err;
-  EXPECT_EQ(err[0], "imufuse probe: bus 2 [sim-wire bus 2]: no sensor answers at 0x68 (3 NACKs, 3 failed transfers)");
+  EXPECT_EQ(err[0], "imufuse probe: bus 2 [sim-wire2]: no answer (3 transfers NACKed)");
   EXPECT_EQ(err[1], "imufuse probe: 1 of 4 sensors did not come up");
   EXPECT_NE(r.out.find("sample 0: skew 0 ns over 3 sensors"), std::string::npos) << r.out;
 }
@@ -199,7 +148,7 @@ TEST(ProbeCommand, SensorThatDoesNotAnswerIsNamedAndTheOthersStillRead) {
 TEST(ProbeCommand, WrongWhoAmIIsNamed) {
   const Ran r = run(probe("--backend sim --samples 0 --sim-fault 1:whoami"));
   EXPECT_EQ(r.status, 66);
-  EXPECT_NE(r.err.find("bus 1 [sim bus 1]: answers at 0x68 but WHO_AM_I is 0x12"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("bus 1 [sim bus 1]: answers, but WHO_AM_I is 0x12"), std::string::npos) << r.err;
 }
 
 TEST(ProbeCommand, SilentResetIsReinitialisedWhileSampling) {
@@ -211,7 +160,7 @@ TEST(ProbeCommand, SilentResetIsReinitialisedWhileSampling) {
 TEST(ProbeCommand, BadBackendIsAUsageError) {
   const Ran r = run(probe("--backend serial:/dev/ttyS0"));
   EXPECT_EQ(r.status, 64);
-  EXPECT_EQ(r.err, "imufuse probe: unknown backend 'serial:/dev/ttyS0'\n");
+  EXPECT_EQ(r.err, "imufuse probe: --backend: unknown backend 'serial:/dev/ttyS0'\n");
 }
 
 }  // namespace

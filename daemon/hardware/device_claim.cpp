@@ -7,7 +7,7 @@
 #include <cerrno>
 #include <utility>
 
-namespace imufuse::daemon {
+namespace imufuse::hardware {
 
 DeviceClaim::~DeviceClaim() {
   if (fd_ >= 0) ::close(fd_);
@@ -38,4 +38,4 @@ int DeviceClaim::acquire(const std::string& path) {
   return 0;
 }
 
-}  // namespace imufuse::daemon
+}  // namespace imufuse::hardware

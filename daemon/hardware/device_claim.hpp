@@ -7,7 +7,7 @@
 
 #include <string>
 
-namespace imufuse::daemon {
+namespace imufuse::hardware {
 
 class DeviceClaim {
  public:
@@ -26,4 +26,4 @@ class DeviceClaim {
   int fd_ = -1;
 };
 
-}  // namespace imufuse::daemon
+}  // namespace imufuse::hardware
