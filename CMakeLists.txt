@@ -11,7 +11,11 @@ endif()
 
 option(IMUFUSE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(IMUFUSE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
-option(IMUFUSE_FUSION_ONLY "Build only the fusion library (the -fno-exceptions check)" OFF)
+# The portable cores alone (per-sample fusion; the sensor-array engine, MPU driver and
+# registers): what the LPC1768 firmware links. With
+# -DCMAKE_TOOLCHAIN_FILE=drivers/lpc1768/cmake/arm-none-eabi.cmake they are built for the
+# Cortex-M3 (tests/run-all.sh does both).
+option(IMUFUSE_PORTABLE_ONLY "Build only the portable cores" OFF)
 set(IMUFUSE_SANITIZE "" CACHE STRING "Sanitizer build: empty, 'address' (ASan+UBSan) or 'thread'")
 option(IMUFUSE_FUZZ "Build the libFuzzer targets (clang; tests/fuzz/run-fuzzers.sh)" OFF)
 # Off for users: a newer compiler's new warning must not break their build. tests/run-all.sh
@@ -53,7 +57,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(fusion)
-if(IMUFUSE_FUSION_ONLY)
+add_subdirectory(drivers)
+if(IMUFUSE_PORTABLE_ONLY)
   return()
 endif()
 
@@ -63,7 +68,6 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
 pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
 
-add_subdirectory(drivers)
 add_subdirectory(daemon)
 include(packaging/install.cmake)
 

@@ -1,13 +1,30 @@
-# Sensor drivers: bus interfaces, the lockstep bit-bang engine, the libgpiod
-# port, the /dev/i2c-N backend, the MPU driver and the simulated hardware.
+# Sensor drivers, in two targets:
+#   imufuse_drivers_core  the portable part the firmware links: the bus
+#                         interfaces, the lockstep bit-bang engine (headers),
+#                         the MPU driver, its register table and the
+#                         sensor-array engine; no OS, no heap, no exceptions;
+#   imufuse_drivers       the Linux ports (libgpiod, /dev/i2c-N) and the
+#                         simulators on top.
 # Depends on nothing of fusion/ or daemon/.
+set(IMUFUSE_DRIVERS_CORE_SOURCES bus_lane.cpp mpu_config.cpp mpu_driver.cpp mpu_model.cpp mpu_sample.cpp
+                                 sensor_array.cpp)
+list(TRANSFORM IMUFUSE_DRIVERS_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/)
+add_library(imufuse_drivers_core STATIC ${IMUFUSE_DRIVERS_CORE_SOURCES})
+target_include_directories(imufuse_drivers_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_options(imufuse_drivers_core PRIVATE -fno-exceptions -fno-rtti)
+imufuse_warnings(imufuse_drivers_core)
+if(IMUFUSE_PORTABLE_ONLY)
+  return()
+endif()
+set_target_properties(imufuse_drivers_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+find_package(PkgConfig REQUIRED)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 find_package(Threads REQUIRED)
-
 file(GLOB IMUFUSE_DRIVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM IMUFUSE_DRIVER_SOURCES ${IMUFUSE_DRIVERS_CORE_SOURCES})
 add_library(imufuse_drivers STATIC ${IMUFUSE_DRIVER_SOURCES})
-target_include_directories(imufuse_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # libgpiod is private: only src/gpiod_line_port.cpp includes gpiod.h.
-target_link_libraries(imufuse_drivers PRIVATE PkgConfig::GPIOD PUBLIC Threads::Threads)
+target_link_libraries(imufuse_drivers PRIVATE PkgConfig::GPIOD PUBLIC imufuse_drivers_core Threads::Threads)
 set_target_properties(imufuse_drivers PROPERTIES POSITION_INDEPENDENT_CODE ON)
 imufuse_warnings(imufuse_drivers)

@@ -4,7 +4,9 @@
 # qemu, the guest's busybox, and what builds its two out-of-tree modules against
 # the kernel headers that tests/vm/build-guest.sh downloads into the build tree;
 # clang and its runtime build the libFuzzer targets (tests/fuzz/); debootstrap
-# and systemd-container make and boot the container of packaging.debs.nspawn.
+# and systemd-container make and boot the container of packaging.debs.nspawn;
+# gcc-arm-none-eabi and its newlib and libstdc++ build the portable cores and the
+# LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3.
 # Idempotent: prints nothing and touches nothing when all are present.
 set -eu
 
@@ -21,6 +23,7 @@ PACKAGES="
   qemu-system-x86 busybox-static cpio xz-utils kmod patch gcc-12
   clang libclang-rt-dev
   debootstrap systemd-container
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
 "
 
 missing=""

@@ -1,7 +1,9 @@
 #!/bin/bash
 # Builds imufuse and runs the whole suite. What CI runs (via .ci/run):
-#   1. the fusion library alone with -fno-exceptions -fno-rtti (the firmware's view of it),
-#      as MinSizeRel: so the four CMake build types are all built, with warnings as errors;
+#   1. the portable cores alone (per-sample fusion; the sensor-array engine, MPU driver and
+#      registers; -fno-exceptions -fno-rtti), as MinSizeRel, so the four CMake build types
+#      are all built with warnings as errors; then the same for the Cortex-M3 with Debian's
+#      arm-none-eabi-g++ (-mcpu=cortex-m3 -mthumb -ffreestanding), the firmware's view;
 #   2. the main build (Release, the build type most users pick; the sanitizer builds below
 #      are Debug and RelWithDebInfo) and every ctest test but the soak, then the 3-minute
 #      soak alone (label soak: it should not share the CPUs);
@@ -20,9 +22,13 @@ start=$(date +%s)
 
 step() { printf '\n== %s (%ds)\n' "$*" "$(( $(date +%s) - start ))"; }
 
-step "fusion library, no exceptions, no RTTI"
-cmake -S . -B "$root/fusion-only" -DIMUFUSE_FUSION_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
-cmake --build "$root/fusion-only" -j "$jobs"
+step "portable cores, no exceptions, no RTTI: host, then Cortex-M3"
+cmake -S . -B "$root/portable" -DIMUFUSE_PORTABLE_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
+cmake --build "$root/portable" -j "$jobs"
+cmake -S . -B "$root/cortex-m3" -DCMAKE_TOOLCHAIN_FILE="$PWD/drivers/lpc1768/cmake/arm-none-eabi.cmake" \
+  -DIMUFUSE_PORTABLE_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
+cmake --build "$root/cortex-m3" -j "$jobs"
+arm-none-eabi-size -t "$root"/cortex-m3/fusion/libimufuse_fusion_core.a "$root"/cortex-m3/drivers/libimufuse_drivers_core.a | tail -1
 
 step "main build"
 cmake -S . -B "$root/main" -DCMAKE_BUILD_TYPE=Release -DIMUFUSE_WERROR=ON >/dev/null

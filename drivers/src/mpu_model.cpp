@@ -1,7 +1,7 @@
 #include "imufuse/drivers/mpu_model.hpp"
 
+#include <cstddef>
 #include <cstring>
-#include <string>
 
 #include "imufuse/drivers/mpu_registers.hpp"
 
@@ -37,13 +37,18 @@ std::optional<MpuModel> mpu_model_from_who_am_i(std::uint8_t who_am_i, MpuModel 
 }
 
 std::optional<MpuModel> parse_mpu_model(const char* text) {
-  std::string s;
+  // Lower case without '-' and '_', in a fixed buffer: the firmware has no heap.
+  char s[16];
+  std::size_t n = 0;
   for (const char* p = text; *p; ++p) {
-    if (*p != '-' && *p != '_') s += static_cast<char>(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
+    if (*p == '-' || *p == '_') continue;
+    if (n + 1 >= sizeof s) return std::nullopt;
+    s[n++] = static_cast<char>(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
   }
-  if (s.rfind("mpu", 0) == 0) s.erase(0, 3);
+  s[n] = '\0';
+  const char* digits = std::strncmp(s, "mpu", 3) == 0 ? s + 3 : s;
   for (const auto& m : kModels) {
-    if (s == m.name + 4) return m.model;  // skip "MPU-"
+    if (std::strcmp(digits, m.name + 4) == 0) return m.model;  // skip "MPU-"
   }
   return std::nullopt;
 }
