@@ -11,7 +11,13 @@ set(IMUFUSE_DRIVERS_CORE_SOURCES bus_lane.cpp mpu_config.cpp mpu_driver.cpp mpu_
 list(TRANSFORM IMUFUSE_DRIVERS_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/)
 add_library(imufuse_drivers_core STATIC ${IMUFUSE_DRIVERS_CORE_SOURCES})
 target_include_directories(imufuse_drivers_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_compile_options(imufuse_drivers_core PRIVATE -fno-exceptions -fno-rtti)
+target_compile_options(imufuse_drivers_core PRIVATE -fno-exceptions)
+# No RTTI where it is built alone or for the M3. In the host build the Linux
+# side links with RTTI, and UBSan's vptr check there needs the typeinfo of
+# the core's classes with virtual functions (BusLane, SequentialBusArray).
+if(IMUFUSE_PORTABLE_ONLY OR CMAKE_CROSSCOMPILING)
+  target_compile_options(imufuse_drivers_core PRIVATE -fno-rtti)
+endif()
 imufuse_warnings(imufuse_drivers_core)
 if(IMUFUSE_PORTABLE_ONLY)
   return()

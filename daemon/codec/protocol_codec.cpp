@@ -253,6 +253,10 @@ void put_raw(const fusion::ArraySample& raw, std::string& out) {
     put_double(s.temp_valid ? s.temp : fusion::kNaN, out);
     out += ",\"valid\":";
     put_int(s.valid & fusion::kAllChannels, out);
+    if (s.mag_valid) {
+      out += ",\"mag\":";
+      put_vec(s.mag, 7u, out);
+    }
     out += '}';
   }
   out += ']';
@@ -269,7 +273,7 @@ void put_settings(const FilterSettings& s, ordered_json& j) {
 void encode_version(const VersionInfo& v, std::string& out) {
   append_line({{"class", "VERSION"}, {"proto_major", IMUFUSE_PROTO_MAJOR},
                {"proto_minor", IMUFUSE_PROTO_MINOR}, {"release", v.release},
-               {"rate", v.rate_hz}, {"sensors", v.sensors}},
+               {"rate", v.rate_hz}, {"sensors", v.sensors}, {"magnetometers", v.magnetometers}},
               out);
 }
 
@@ -402,6 +406,14 @@ bool read_raw(const json& j, fusion::ArraySample& raw, std::string& err) {
     }
     s.valid = static_cast<std::uint8_t>(g | a << kAxes);
     s.temp_valid = !std::isnan(s.temp);
+    if (const auto m = e.find("mag"); m != e.end()) {  // protocol 1.4
+      unsigned mv = 0;
+      if (!read_vec(*m, s.mag, mv) || mv != 7u) {
+        err = "bad \"mag\" in \"raw\" entry " + std::to_string(i);
+        return false;
+      }
+      s.mag_valid = true;
+    }
   }
   return true;
 }

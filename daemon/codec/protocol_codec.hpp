@@ -83,6 +83,7 @@ struct VersionInfo {
   std::string release;  // the daemon's package version
   double rate_hz = 0;   // nominal published rate: sample rate / daemon-wide decimate
   int sensors = 0;      // sensors configured
+  std::uint32_t magnetometers = 0;  // bit i: sensor i's field is read (protocol 1.4)
 };
 
 // The settings `set` changes and the SET reply reports.

@@ -94,10 +94,16 @@ void check_sensors(const DaemonConfig& c, const Checker& k) {
                       (buses ? " (buses 0.." + std::to_string(buses - 1) + ")" : ": give one per bus"));
     if (s.address < 0x08 || s.address > 0x77)
       k.fail("sensor[" + std::to_string(i) + "].address", hex2(s.address) + " is not a 7-bit device address");
-    for (std::size_t j = 0; j < i; ++j)
+    for (std::size_t j = 0; j < i; ++j) {
       if (c.sensors[j].bus == s.bus && c.sensors[j].address == s.address)
         k.fail(key, std::to_string(s.bus) + " with address " + hex2(s.address) + " is also sensor[" +
                         std::to_string(j) + "]'s");
+      // Each MPU-9150's AK8975 answers at 0x0C once the MPU's bypass is on.
+      if (s.magnetometer && c.sensors[j].magnetometer && c.sensors[j].bus == s.bus)
+        k.fail("sensor[" + std::to_string(i) + "].magnetometer",
+               "sensor[" + std::to_string(j) + "] on bus " + std::to_string(s.bus) +
+                   " has its magnetometer on too: both AK8975 would answer at 0x0C; turn one off");
+    }
   }
 }
 

@@ -235,6 +235,7 @@ void read_sensor(const toml::table& t, SensorConfig& s, const std::string& prefi
   Section sec(t, prefix, file);
   positions[prefix + "bus"] = sec.where("bus");
   positions[prefix + "address"] = sec.where("address");
+  positions[prefix + "magnetometer"] = sec.where("magnetometer");
   sec.number("bus", s.bus, 0, 63);
   sec.number("address", s.address, 0x08, 0x77);
   sec.string("model", s.model);
@@ -529,6 +530,7 @@ fusion::PipelineConfig to_pipeline_config(
     fusion::SensorCalibration& cal = p.calibration[i];
     cal.gyro = {s.gyro_scale, s.gyro_bias, fusion::mat3_multiply(s.mount_matrix, s.gyro_misalignment)};
     cal.accel = {s.accel_scale, s.accel_bias, fusion::mat3_multiply(s.mount_matrix, s.accel_misalignment)};
+    cal.mag_mount = s.mount_matrix;  // the driver gives the field in the MPU's own axes
     cal.position = s.position;
     p.lever_arm |= s.has_position && (s.position[0] != 0 || s.position[1] != 0 || s.position[2] != 0);
   }

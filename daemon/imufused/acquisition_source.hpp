@@ -3,8 +3,10 @@
 // /dev/i2c-N plug in alike.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +24,9 @@ struct SensorInfo {
   double accel_scale = 0;            // m/s^2 per LSB
   double temp_scale = 0;             // degC per LSB
   double temp_offset = 0;            // LSB, IIO convention: (raw + offset) * scale
+  // An MPU-9150's AK8975 found at start(): tesla per count on each axis (the
+  // MPU's axes, its sensitivity adjustment in). Empty: no magnetometer.
+  std::optional<std::array<double, 3>> magn_scale;
 };
 
 class AcquisitionSource {

@@ -305,6 +305,8 @@ codec::VersionInfo Daemon::version() const {
   v.release = IMUFUSE_VERSION;
   v.rate_hz = config_.rate_hz / server_->decimate();
   v.sensors = static_cast<int>(source_->sensors().size());
+  for (std::size_t i = 0; i < source_->sensors().size(); ++i)
+    if (source_->sensors()[i].magn_scale) v.magnetometers |= 1U << i;
   return v;
 }
 

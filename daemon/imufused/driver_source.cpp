@@ -68,6 +68,7 @@ struct DriverSource::Impl {
   bool use_int = false;
   std::uint64_t period_ns = 5 * kMs;
   std::array<drv::MpuSample, fusion::kMaxSensors> samples{};
+  std::array<drv::MagSample, fusion::kMaxSensors> mags{};
   // Each sensor's counters, published after every cycle for the I/O thread.
   std::array<std::array<std::atomic<std::uint64_t>, drv::kMpuCounterFields.size()>, fusion::kMaxSensors> counters{};
   std::array<std::uint64_t, fusion::kMaxSensors> int_stamps{};
@@ -176,8 +177,14 @@ void DriverSource::start() {
          ")");
   m.array->bring_up(*m.backend);
   m.check_sensors();
-  for (std::size_t i = 0; i < cfg.sensors.size(); ++i)
-    m.info[i] = info_for(cfg.sensors[i], m.array->driver(i).model(), m.backend->bus_name(m.array->spec(i).bus));
+  for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
+    const drv::MpuDriver& d = m.array->driver(i);
+    m.info[i] = info_for(cfg.sensors[i], d.model(), m.backend->bus_name(m.array->spec(i).bus));
+    if (d.has_magnetometer()) m.info[i].magn_scale = d.magnetometer_scale();
+    else if (cfg.sensors[i].magnetometer)
+      log_warning("sensor[%zu].magnetometer: no AK8975 answers behind this %s; its field is not read", i,
+                  drv::mpu_model_info(d.model()).name);
+  }
   m.publish_counters();
   m.backend->start_faults(m.backend->now());
   m.started = true;
@@ -198,6 +205,7 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   const std::uint64_t t_read = m.backend->now();
   m.backend->apply_faults(t_read);
   m.array->read(m.samples);
+  m.array->read_magnetometers(t_read, m.mags);
 
   std::uint64_t lo = ~0ULL, hi = 0;
   bool any = false;
@@ -217,6 +225,8 @@ bool DriverSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     o.temp = ms.temp_c;
     o.temp_valid = true;
     o.valid = fusion::kAllChannels;
+    o.mag_valid = m.mags[static_cast<std::size_t>(i)].valid;
+    o.mag = m.mags[static_cast<std::size_t>(i)].field;
     any = true;
   }
   if (lo > hi) lo = hi = t_read;

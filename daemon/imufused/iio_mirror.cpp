@@ -49,8 +49,19 @@ bool is_writable(std::string_view attr) { return attr == kGyroBwAttr || attr == 
 // physical devices only (docs/iio-mirror.md).
 constexpr const char* kRawAttr[] = {"in_anglvel_x_raw", "in_anglvel_y_raw", "in_anglvel_z_raw",
                                     "in_accel_x_raw",   "in_accel_y_raw",   "in_accel_z_raw",
-                                    "in_temp_raw",      "health_state",     "health_reason",
+                                    "in_temp_raw",      "in_magn_x_raw",    "in_magn_y_raw",
+                                    "in_magn_z_raw",    "health_state",     "health_reason",
                                     "health_counters"};
+constexpr const char* kMagnScaleAttr[] = {"in_magn_x_scale", "in_magn_y_scale", "in_magn_z_scale"};
+
+// As the kernel's ak8975 driver prints in_magn_*_scale: gauss per count,
+// truncated to a whole micro-gauss (IIO_VAL_INT_PLUS_MICRO).
+std::string magn_scale(double tesla_per_count) {
+  char b[32];
+  const auto ugauss = static_cast<long>(std::floor(tesla_per_count * 1e4 * 1e6 + 1e-6));
+  std::snprintf(b, sizeof b, "%ld.%06ld", ugauss / 1000000, ugauss % 1000000);
+  return b;
+}
 
 // What a device's watch reports: anything in it removed or moved away, or the
 // directory itself. (A rename over an existing file, which is how we write,
@@ -287,6 +298,10 @@ int IioMirror::write_constants(std::size_t index, bool only_missing) {
     put("in_anglvel_mount_matrix", format_mount_matrix(sc.mount_matrix));
     put("in_accel_mount_matrix", format_mount_matrix(sc.mount_matrix));
     put("sampling_frequency_available", "10 20 50 100 200 500");
+    if (s.magn_scale) {
+      for (int a = 0; a < 3; ++a) put(kMagnScaleAttr[a], magn_scale((*s.magn_scale)[static_cast<std::size_t>(a)]));
+      put("in_magn_mount_matrix", format_mount_matrix(sc.mount_matrix));
+    }
   }
   if (only_missing)  // a raw file that is missing is rewritten at the next update
     for (int v = 0; v < kRawValues; ++v)
@@ -400,6 +415,11 @@ void IioMirror::update(const OutputSample& o) {
       if (s.has(3 + a)) write_raw(dev, RawValue(kAccelX + a), lsb(s.accel[a], info.accel_scale));
     }
     if (s.temp_valid) write_raw(dev, kTemp, std::llround(s.temp / info.temp_scale - info.temp_offset));
+    if (s.mag_valid && info.magn_scale) {
+      for (int a = 0; a < 3; ++a)
+        write_raw(dev, RawValue(kMagnX + a), std::llround(s.mag[static_cast<std::size_t>(a)] /
+                                                          (*info.magn_scale)[static_cast<std::size_t>(a)]));
+    }
     const HealthSnapshot& h = o.health[i];
     std::string text = fusion::health_state_name(h.state);
     write_changed(dev, kHealthState, text += '\n');

@@ -89,7 +89,7 @@ class IioMirror {
   // The values of a device that change with the samples: seven raw values,
   // and on a physical sensor its health.
   enum RawValue {
-    kGyroX, kGyroY, kGyroZ, kAccelX, kAccelY, kAccelZ, kTemp,
+    kGyroX, kGyroY, kGyroZ, kAccelX, kAccelY, kAccelZ, kTemp, kMagnX, kMagnY, kMagnZ,
     kHealthState, kHealthReason, kHealthCounters, kRawValues
   };
   struct Device {

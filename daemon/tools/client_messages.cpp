@@ -63,6 +63,7 @@ bool parse_version(std::string_view line, VersionReply& out, std::string& err) {
     v.info.release = j.value("release", std::string());
     v.info.rate_hz = j.value("rate", 0.0);
     v.info.sensors = j.value("sensors", 0);
+    v.info.magnetometers = j.value("magnetometers", 0u);  // protocol 1.4; older daemons have none
     out = std::move(v);
   });
 }

@@ -223,6 +223,7 @@ int run(const Options& o) {
   const std::uint64_t calls_before = be.port_calls();
   const auto period = static_cast<std::uint64_t>(1e9 / cfg.rate_hz);
   std::vector<drv::MpuSample> out(n);
+  std::vector<drv::MagSample> mag(n);
   std::vector<std::uint64_t> stuck(n);  // each driver's stuck count, to tell when it changes
   for (std::size_t i = 0; i < n; ++i) stuck[i] = sensors.counters(i).stuck;
   be.start_faults(be.now());
@@ -243,6 +244,7 @@ int run(const Options& o) {
     }
     be.apply_faults(be.now());
     const std::uint32_t valid = sensors.read(out);
+    const std::uint32_t fields = sensors.read_magnetometers(be.now(), mag);
     std::printf("sample %d: skew %" PRIu64 " ns over %d sensors\n", k, sensors.last_skew_ns(), __builtin_popcount(valid));
     for (std::size_t i = 0; i < n; ++i) {
       const auto& s = out[i];
@@ -255,6 +257,9 @@ int run(const Options& o) {
                   unit, i, s.t_start_ns / std::uint64_t{1000000000}, s.t_start_ns % std::uint64_t{1000000000},
                   (s.t_end_ns - s.t_start_ns) / 1e3, s.gyro[0], s.gyro[1], s.gyro[2], s.accel[0], s.accel[1],
                   s.accel[2], s.temp_c);
+      if (fields >> i & 1U)
+        std::printf("  %s %zu: mag %+.2f %+.2f %+.2f uT\n", unit, i, mag[i].field[0] * 1e6, mag[i].field[1] * 1e6,
+                    mag[i].field[2] * 1e6);
     }
     // Sensors that fell out (a silent reset found by the re-check) come back up.
     sensors.recover(be.now());
@@ -298,8 +303,8 @@ int cmd_probe(int argc, char** argv) {
       ("model", po::value(&o.model)->default_value("mpu9150"),
        "expected part, picks among the WHO_AM_I 0x68 parts; the simulators' part")
       ("magnetometer", po::bool_switch(&o.magnetometer),
-       "MPU-9150: find the AK8975 through the I2C bypass and read its sensitivity adjustment (ASA); "
-       "the field itself is not read yet")
+       "MPU-9150: find the AK8975 through the I2C bypass, read its sensitivity adjustment (ASA), "
+       "and print its field with the samples (uT, the MPU's axes)")
       ("sim-fault", po::value(&o.faults)->composing(), "SENSOR:KIND fault for a simulated sensor (see above)");
   po::variables_map vm;
   if (auto status = parse_options(argc, argv, kSynopsis, desc, vm)) return *status;

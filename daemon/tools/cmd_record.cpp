@@ -86,7 +86,7 @@ class Progress {
 };
 
 Outcome record(DaemonClient& client, bool raw, double seconds, CsvFile& file) {
-  SampleCsv csv(raw ? client.version().sensors : 0);
+  SampleCsv csv(raw ? client.version().sensors : 0, client.version().magnetometers);
   csv.header(file.buf());
   Outcome o;
   // The header goes out at once: a full disk shows before the first sample.

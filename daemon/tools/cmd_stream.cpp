@@ -107,7 +107,7 @@ int pump(DaemonClient& client, Stdout& out, Take&& take) {
 }
 
 int run_text(DaemonClient& client, const Options& o, Stdout& out) {
-  SampleCsv csv(o.raw ? client.version().sensors : 0);
+  SampleCsv csv(o.raw ? client.version().sensors : 0, client.version().magnetometers);
   if (o.format == Format::Csv) csv.header(out.buf());
   codec::DecodedSample s;
   std::uint64_t n = 0;

@@ -12,7 +12,8 @@ namespace imufuse::tools {
 using fusion::kChannels;
 using fusion::kNaN;
 
-SampleCsv::SampleCsv(int raw_sensors) : raw_sensors_(raw_sensors) {
+SampleCsv::SampleCsv(int raw_sensors, std::uint32_t magnetometers)
+    : raw_sensors_(raw_sensors), magnetometers_(magnetometers) {
   names_.push_back("t");
   for (int c = 0; c < kChannels; ++c) names_.push_back(channel_name(c));
   names_.push_back("used");
@@ -20,6 +21,11 @@ SampleCsv::SampleCsv(int raw_sensors) : raw_sensors_(raw_sensors) {
     for (int c = 0; c < kChannels; ++c) names_.push_back(sensor_channel_name(i, c));
     names_.push_back("temp" + std::to_string(i));
   }
+  // The magnetometers last: mag{i}_{x,y,z} in tesla, array frame, for the
+  // sensors whose field is read; empty on samples without a new measurement.
+  for (int i = 0; i < raw_sensors_; ++i)
+    if (magnetometers_ >> i & 1U)
+      for (const char* axis : {"_x", "_y", "_z"}) names_.push_back("mag" + std::to_string(i) + axis);
   values_.resize(names_.size());
 }
 
@@ -38,6 +44,11 @@ void SampleCsv::row(const codec::DecodedSample& s, std::string& out) {
     const fusion::SensorSample* r = have ? &s.raw->sensor[i] : nullptr;
     for (int c = 0; c < kChannels; ++c) values_[j++] = r && r->has(c) ? r->channel(c) : kNaN;
     values_[j++] = r && r->temp_valid ? r->temp : kNaN;
+  }
+  for (int i = 0; i < raw_sensors_; ++i) {
+    if (!(magnetometers_ >> i & 1U)) continue;
+    const fusion::SensorSample* r = s.raw && i < s.raw->n_sensors ? &s.raw->sensor[i] : nullptr;
+    for (std::size_t a = 0; a < 3; ++a) values_[j++] = r && r->mag_valid ? r->mag[a] : kNaN;
   }
   codec::csv_format_row(values_, out);
 }

@@ -14,16 +14,19 @@ namespace imufuse::tools {
 // Columns: t (s, the sample's CLOCK_MONOTONIC time), gyro_{x,y,z},
 // accel_{x,y,z}, used; with raw_sensors > 0 also gyro{i}_{x,y,z},
 // accel{i}_{x,y,z}, temp{i} for each sensor i < raw_sensors, the calibrated
-// samples, which is what `imufuse fuse` reads back as a raw recording.
+// samples, which is what `imufuse fuse` reads back as a raw recording, then
+// mag{i}_{x,y,z} for the sensors in `magnetometers` (VERSION's mask; tesla,
+// empty without a new magnetometer measurement).
 class SampleCsv {
  public:
-  explicit SampleCsv(int raw_sensors);
+  explicit SampleCsv(int raw_sensors, std::uint32_t magnetometers = 0);
   void header(std::string& out) const;
   // Appends one row; a channel without a value is an empty cell.
   void row(const codec::DecodedSample& s, std::string& out);
 
  private:
   int raw_sensors_;
+  std::uint32_t magnetometers_;
   std::vector<std::string> names_;
   std::vector<double> values_;
 };

@@ -204,18 +204,32 @@ bool MpuDriver::read_magnetometer(MagSample& out) {
   // ST1, HXL..HZH, ST2 in one burst; reading ST2 ends the measurement.
   std::array<std::uint8_t, 8> b{};
   const Transfer t = bus_.read_registers(kAddress, reg::ST1, b);
+  if (accept_magnetometer(b, t, out)) count(bus_.write_register(kAddress, reg::CNTL, mode::SINGLE));
+  return out.valid;
+}
+
+std::array<double, 3> MpuDriver::magnetometer_scale() const {
+  // AK8975 datasheet §8.3.11: Hadj = H * ((ASA - 128) * 0.5 / 128 + 1) = H * (ASA + 128) / 256.
+  auto axis = [this](int ak) { return (asa_[static_cast<std::size_t>(ak)] + 128) / 256.0 * ak8975::kMicroTeslaPerLsb * 1e-6; };
+  return {axis(1), axis(0), axis(2)};  // in the MPU's axes
+}
+
+bool MpuDriver::accept_magnetometer(std::span<const std::uint8_t, 8> b, const Transfer& t, MagSample& out) {
+  using namespace ak8975;
+  out.valid = false;
   out.t_start_ns = t.t_start_ns;
   out.t_end_ns = t.t_end_ns;
-  if (!count(t) || !(b[0] & bit::DRDY)) return false;
+  if (!mag_present_ || !count(t)) return false;
+  if (!(b[0] & bit::DRDY)) return false;  // still measuring
   out.overflow = b[7] & (bit::HOFL | bit::DERR);
-  for (int i = 0; i < 3; ++i) {
-    const auto raw = static_cast<std::int16_t>(static_cast<std::uint16_t>(b[1 + 2 * i] | b[2 + 2 * i] << 8));
-    // AK8975 datasheet §8.3.11: Hadj = H * ((ASA - 128) * 0.5 / 128 + 1) = H * (ASA + 128) / 256.
-    out.field[i] = raw * ((asa_[i] + 128) / 256.0) * kMicroTeslaPerLsb * 1e-6;
-  }
+  std::array<std::int16_t, 3> ak{};
+  for (std::size_t i = 0; i < 3; ++i)
+    ak[i] = static_cast<std::int16_t>(static_cast<std::uint16_t>(b[1 + 2 * i] | b[2 + 2 * i] << 8));
+  out.raw = {ak[1], ak[0], static_cast<std::int16_t>(-ak[2])};
+  const std::array<double, 3> scale = magnetometer_scale();
+  for (std::size_t i = 0; i < 3; ++i) out.field[i] = out.raw[i] * scale[i];
   out.valid = !out.overflow;
-  count(bus_.write_register(kAddress, reg::CNTL, mode::SINGLE));
-  return out.valid;
+  return true;
 }
 
 }  // namespace imufuse::drivers

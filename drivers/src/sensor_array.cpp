@@ -106,6 +106,52 @@ void SensorArray::read_group(const Group& g, std::span<MpuSample> out, std::uint
   }
 }
 
+std::uint32_t SensorArray::read_magnetometers(std::uint64_t now_ns, std::span<MagSample> mag) {
+  for (std::size_t i = 0; i < count_; ++i) mag[i] = MagSample{};
+  const std::size_t n = std::min(bus_.bus_count(), kMaxBuses);
+  std::array<std::uint8_t, kMaxBuses> sensor_on{};  // by bus
+  std::uint32_t mask = 0;
+  for (std::size_t i = 0; i < count_; ++i) {
+    const MpuDriver& d = *drivers_[i];
+    const std::size_t b = specs_[i].bus;
+    if (!d.running() || !d.has_magnetometer() || mag_due_[i] > now_ns || (mask >> b & 1U)) continue;
+    mask |= 1U << b;
+    sensor_on[b] = static_cast<std::uint8_t>(i);
+  }
+  if (!mask) return 0;
+
+  std::array<std::uint8_t, kMaxBuses * 8> bytes{};
+  std::array<Transfer, kMaxBuses> results{};
+  bus_.read_registers(mask, ak8975::kAddress, ak8975::reg::ST1, 8, std::span(bytes.data(), n * 8),
+                      std::span(results.data(), n));
+  std::uint32_t valid = 0, start = 0;
+  for (std::size_t b = 0; b < n; ++b) {
+    if (!(mask >> b & 1U)) continue;
+    const std::size_t i = sensor_on[b];
+    if (drivers_[i]->accept_magnetometer(std::span<const std::uint8_t, 8>(&bytes[b * 8], 8), results[b], mag[i])) {
+      start |= 1U << b;
+      mag_waits_[i] = 0;
+    } else if (results[b].ok() && ++mag_waits_[i] >= 2) {
+      // Not ready twice, 18 ms after a start that takes 9: the start was
+      // lost (or the part reset). Start it again.
+      start |= 1U << b;
+      mag_waits_[i] = 0;
+    }
+    if (mag[i].valid) valid |= 1U << i;
+  }
+  if (start) {
+    std::array<std::uint8_t, kMaxBuses> single{};
+    single.fill(ak8975::mode::SINGLE);
+    bus_.write_register(start, ak8975::kAddress, ak8975::reg::CNTL, std::span(single.data(), n),
+                        std::span(results.data(), n));
+  }
+  // A measurement takes at most 9 ms: look again after as long.
+  for (std::size_t b = 0; b < n; ++b) {
+    if (mask >> b & 1U) mag_due_[sensor_on[b]] = now_ns + ak8975::kMeasurementUs * 1000ULL;
+  }
+  return valid;
+}
+
 void SensorArray::recover(std::uint64_t now_ns) {
   for (std::size_t i = 0; i < count_; ++i) {
     if (drivers_[i]->running()) {

@@ -125,6 +125,8 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
     const SensorCalibration& k = config_.calibration[i];
     cal.temp = s.temp;
     cal.temp_valid = s.temp_valid;
+    cal.mag_valid = s.mag_valid;
+    cal.mag = s.mag_valid ? mat3_apply(k.mag_mount, s.mag) : Vec3{};
     // A channel at the rail or frozen counts as missing from here on, so a
     // mount matrix that mixes it in invalidates what it mixes into.
     const SensorHealthModel::Screen screen = health_.screen(i, s);

@@ -257,9 +257,12 @@ TEST(MpuDriver, Ak8975ThroughTheBypassWithAsaAdjustment) {
   MagSample m;
   ASSERT_TRUE(rig.driver.read_magnetometer(m));
   // Within one adjusted LSB of the field the part saw.
-  EXPECT_NEAR(m.field[0], 30e-6, 0.3e-6);
-  EXPECT_NEAR(m.field[1], -60e-6, 0.375e-6);
-  EXPECT_NEAR(m.field[2], 15e-6, 0.225e-6);
+  // In the MPU's axes: x = y of the AK8975, y = its x, z = minus its z.
+  EXPECT_NEAR(m.field[0], -60e-6, 0.375e-6);
+  EXPECT_NEAR(m.field[1], 30e-6, 0.3e-6);
+  EXPECT_NEAR(m.field[2], -15e-6, 0.225e-6);
+  const auto scale = rig.driver.magnetometer_scale();
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(m.field[i], m.raw[i] * scale[i]);
   EXPECT_TRUE(rig.driver.read_magnetometer(m)) << "the next single measurement was started";
 }
 

@@ -167,6 +167,49 @@ TEST(SensorArray, FourWireLevelSensorsHaveZeroSkew) {
   }
 }
 
+TEST(SensorArray, MagnetometersAreReadInLockstepAtTheirOwnRate) {
+  WireRig rig(4);
+  MpuSettings with_mag;
+  with_mag.magnetometer = true;
+  const auto specs = one_sensor_per_bus(4, MpuModel::mpu9150, with_mag);
+  SensorArray a(*rig.bus, std::span(specs.data(), 4));
+  for (auto* m : rig.mpus) m->magnetometer().set_field_ut({20.0, -5.0, 42.0});  // AK8975 axes
+  a.bring_up(rig.array);
+  ASSERT_EQ(a.running_mask(), 0b1111U);
+  for (std::size_t i = 0; i < 4; ++i) ASSERT_TRUE(a.driver(i).has_magnetometer());
+  std::array<MpuSample, 4> out{};
+  std::array<MagSample, 4> mag{};
+  int fresh = 0;
+  for (int k = 0; k < 20; ++k) {
+    rig.array.sleep_until(rig.array.now() + kCycleNs);
+    ASSERT_EQ(a.read(out), 0b1111U);
+    const std::uint32_t got = a.read_magnetometers(rig.array.now(), mag);
+    if (!got) continue;
+    ASSERT_EQ(got, 0b1111U) << "all four or none: one start, one read";
+    ++fresh;
+    for (std::size_t i = 0; i < 4; ++i) {
+      EXPECT_EQ(mag[i].t_start_ns, mag[0].t_start_ns) << "one parallel read";
+      // In the MPU's axes (y, x, -z of the AK8975), within one adjusted count.
+      const auto scale = a.driver(i).magnetometer_scale();
+      EXPECT_NEAR(mag[i].field[0], -5e-6, scale[0]);
+      EXPECT_NEAR(mag[i].field[1], 20e-6, scale[1]);
+      EXPECT_NEAR(mag[i].field[2], -42e-6, scale[2]);
+    }
+  }
+  // 9 ms a measurement, cycles of 5 ms: every other cycle.
+  EXPECT_GE(fresh, 9);
+  EXPECT_LE(fresh, 11);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(a.counters(i).bad_transfer, 0U);
+}
+
+TEST(SensorArray, ASensorWithoutAMagnetometerIsNotAskedForOne) {
+  RegisterRig rig(2, MpuModel::mpu6050);
+  rig.bring_up();
+  std::array<MagSample, 2> mag{};
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(rig.array.read_magnetometers(rig.clock.now() + k * 10000000ULL, mag), 0U);
+  EXPECT_EQ(rig.array.counters(0).bad_transfer, 0U);
+}
+
 TEST(SensorArray, RefusesSpecsItCannotRunAndReadsNothing) {
   sim::SimRegisterArray sims(2, MpuModel::mpu6050);
   auto specs = one_sensor_per_bus(2, MpuModel::mpu6050, MpuSettings{});

@@ -87,10 +87,14 @@ TEST(Messages, ProbeSaysWhyAStuckSensorGaveNoSample) {
   EXPECT_NE(out.find("bus 1: no sample (frozen data"), std::string::npos) << out;
 }
 
-TEST(Messages, ProbeHelpSaysTheMagnetometerFieldIsNotRead) {
+TEST(Messages, ProbeReadsTheMagnetometerFieldItsHelpPromises) {
   std::string out;
   ASSERT_EQ(run(kImufuse + " probe --help", out), 0);
-  EXPECT_NE(out.find("not read yet"), std::string::npos) << out;
+  EXPECT_NE(out.find("its field with the samples"), std::string::npos) << out;
+  ASSERT_EQ(run(kImufuse + " probe --backend sim-wire:1 --magnetometer --samples 4", out), 0) << out;
+  // The simulated AK8975's field, (20, -5, 42) uT in its axes, in the MPU's.
+  EXPECT_NE(out.find("bus 0: mag -5.1"), std::string::npos) << out;
+  EXPECT_NE(out.find(" +19.9"), std::string::npos) << out;  // within a count (0.34 uT)
 }
 
 TEST(Messages, ReproducesTable3RateHasItsUnit) {

@@ -297,6 +297,28 @@ TEST(ProtocolJson, SampleRoundTripsExactlyWithRawAndMissingValues) {
   EXPECT_TRUE(j["raw"][1]["gyro"][1].is_null());
 }
 
+TEST(ProtocolJson, AMagnetometersFieldRoundTripsAndIsAbsentWithoutOne) {
+  ArraySample raw = make_raw();
+  raw.sensor[1].mag_valid = true;
+  raw.sensor[1].mag = {1.9e-5, -4.125e-6, -4.2e-5};
+  std::string line;
+  encode_sample_json(make_fused(), &raw, line);
+  const json j = json::parse(line);
+  EXPECT_FALSE(j["raw"][0].contains("mag"));
+  EXPECT_FALSE(j.contains("mag")) << "never part of the fused sample";
+  DecodedSample d;
+  std::string err;
+  ASSERT_TRUE(parse_sample_json(line, d, err)) << err;
+  EXPECT_FALSE(d.raw->sensor[0].mag_valid);
+  ASSERT_TRUE(d.raw->sensor[1].mag_valid);
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(d.raw->sensor[1].mag[a], raw.sensor[1].mag[a]);
+  // A field with a gap is not a field.
+  std::string bad = line;
+  bad.replace(bad.find("[1.9e-05"), 8, "[null");
+  EXPECT_FALSE(parse_sample_json(bad, d, err));
+  EXPECT_EQ(err, "bad \"mag\" in \"raw\" entry 1");
+}
+
 TEST(ProtocolJson, SampleParserRejectsOtherMessages) {
   DecodedSample d;
   std::string err;
@@ -323,7 +345,7 @@ TEST(ProtocolJson, ControlMessages) {
   std::string_view line;
   while (s.next(line) == LineSplitter::Status::Line) msgs.push_back(json::parse(line));
   ASSERT_EQ(msgs.size(), 6u);
-  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":3,"release":"0.1.0","rate":200.0,"sensors":4})"));
+  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":4,"release":"0.1.0","rate":200.0,"sensors":4,"magnetometers":0})"));
   EXPECT_EQ(msgs[1]["class"], "ERROR");
   EXPECT_EQ(msgs[1]["message"].get<std::string>().substr(0, 12), "bad \"x\"\nline");
   EXPECT_EQ(msgs[2], json::parse(R"({"class":"DROPPED","count":123})"));

@@ -33,8 +33,12 @@ const char* mpu_state_name(MpuState s);
 // Why bring-up failed, when it did.
 enum class MpuFailure : std::uint8_t { none, no_answer, wrong_who_am_i, config_rejected };
 
+// One AK8975 measurement, in the MPU's own axes (the AK8975 sits rotated in
+// the package: x_mpu = y_ak, y_mpu = x_ak, z_mpu = -z_ak), so the sensor's
+// mount matrix applies to it as to the gyro and accelerometer.
 struct MagSample {
-  std::array<double, 3> field{};  // tesla, AK8975 frame
+  std::array<double, 3> field{};       // tesla, sensitivity adjustment (ASA) applied
+  std::array<std::int16_t, 3> raw{};   // counts; field = raw * MpuDriver::magnetometer_scale()
   bool valid = false;
   bool overflow = false;
   std::uint64_t t_start_ns = 0, t_end_ns = 0;
@@ -78,6 +82,13 @@ class MpuDriver {
   // MPU-9150 with settings.magnetometer: reads the last AK8975 measurement
   // and starts the next (allow 9 ms between calls). False: none ready.
   bool read_magnetometer(MagSample& out);
+  // The same taken apart for lockstep reading: the 8 bytes ST1..ST2 from
+  // ak8975::reg::ST1. True when a measurement was read and the next is to be
+  // started (CNTL = SINGLE, which the caller writes); false while it is
+  // still measuring, or on a failed transfer.
+  bool accept_magnetometer(std::span<const std::uint8_t, 8> bytes, const Transfer& t, MagSample& out);
+  // Tesla per count on each axis of MagSample::raw (ASA applied).
+  std::array<double, 3> magnetometer_scale() const;
 
  private:
   bool count(const Transfer& t);

@@ -99,6 +99,14 @@ class SensorArray {
   // that is not running gets status inactive). Returns the valid ones' mask.
   std::uint32_t read(std::span<MpuSample> out);
 
+  // The magnetometers (an MPU-9150's AK8975, at 0x0C behind each MPU's
+  // bypass): when a measurement has had its 9 ms, one parallel 8-byte read
+  // on every bus with a running one, then one parallel write starting the
+  // next. mag[i] gets sensor i's measurement when one was read this call
+  // (valid), else valid = false. Returns the mask of valid ones. At most one
+  // magnetometer a bus (the config refuses two: both answer at 0x0C).
+  std::uint32_t read_magnetometers(std::uint64_t now_ns, std::span<MagSample> mag);
+
   // After read(): steps at most one sensor that fell out back towards
   // running, taking them in turn; the 100 ms reset waits overlap.
   void recover(std::uint64_t now_ns);
@@ -127,6 +135,8 @@ class SensorArray {
   std::array<Group, kMaxSensors> group_{};
   std::array<std::uint64_t, kMaxSensors> due_{};
   std::array<bool, kMaxSensors> was_running_{};
+  std::array<std::uint64_t, kMaxSensors> mag_due_{};  // when sensor i's measurement is done
+  std::array<std::uint8_t, kMaxSensors> mag_waits_{};  // reads in a row that found it not ready
   std::size_t recover_next_ = 0;
   std::uint64_t skew_ns_ = 0;
 };

@@ -61,6 +61,7 @@ struct TriadCalibration {
 struct SensorCalibration {
   TriadCalibration gyro;
   TriadCalibration accel;
+  Mat3 mag_mount = kIdentity3;  // the magnetometer's field into the array frame
   Vec3 position{};          // m, array frame, for the lever arm
 };
 

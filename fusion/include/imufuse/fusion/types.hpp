@@ -37,6 +37,10 @@ struct SensorSample {
   double temp = kNaN;
   std::uint8_t valid = 0;   // channel mask
   bool temp_valid = false;
+  // The magnetic field, tesla, when the sensor has a magnetometer and it gave
+  // a measurement this sample. Carried through, never fused.
+  bool mag_valid = false;
+  Vec3 mag{};
 
   double channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
   double& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
