@@ -6,7 +6,7 @@
 #   imufuse_drivers       the Linux ports (libgpiod, /dev/i2c-N) and the
 #                         simulators on top.
 # Depends on nothing of fusion/ or daemon/.
-set(IMUFUSE_DRIVERS_CORE_SOURCES bus_lane.cpp mpu_config.cpp mpu_driver.cpp mpu_model.cpp mpu_sample.cpp
+set(IMUFUSE_DRIVERS_CORE_SOURCES bus_lane.cpp mpu_config.cpp mpu_driver.cpp mpu_model.cpp mpu_sample.cpp uart_frame.cpp
                                  sensor_array.cpp)
 list(TRANSFORM IMUFUSE_DRIVERS_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/)
 add_library(imufuse_drivers_core STATIC ${IMUFUSE_DRIVERS_CORE_SOURCES})
