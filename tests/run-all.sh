@@ -4,6 +4,7 @@
 #      registers; -fno-exceptions -fno-rtti), as MinSizeRel, so the four CMake build types
 #      are all built with warnings as errors; then the same for the Cortex-M3 with Debian's
 #      arm-none-eabi-g++ (-mcpu=cortex-m3 -mthumb -ffreestanding), the firmware's view;
+#      then the LPC1768 firmware itself, held to its flash and RAM budget;
 #   2. the main build (Release, the build type most users pick; the sanitizer builds below
 #      are Debug and RelWithDebInfo) and every ctest test but the soak, then the 3-minute
 #      soak alone (label soak: it should not share the CPUs);
@@ -29,6 +30,12 @@ cmake -S . -B "$root/cortex-m3" -DCMAKE_TOOLCHAIN_FILE="$PWD/drivers/lpc1768/cma
   -DIMUFUSE_PORTABLE_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
 cmake --build "$root/cortex-m3" -j "$jobs"
 arm-none-eabi-size -t "$root"/cortex-m3/fusion/libimufuse_fusion_core.a "$root"/cortex-m3/drivers/libimufuse_drivers_core.a | tail -1
+
+step "LPC1768 firmware (drivers/lpc1768): .elf, .bin, .hex, within 32 KiB flash and 8 KiB RAM"
+cmake -S drivers/lpc1768 -B "$root/lpc1768" -DCMAKE_TOOLCHAIN_FILE="$PWD/drivers/lpc1768/cmake/arm-none-eabi.cmake" \
+  -DIMUFUSE_WERROR=ON >/dev/null
+cmake --build "$root/lpc1768" -j "$jobs"
+bash drivers/lpc1768/check-size.sh "$root/lpc1768/imufuse-lpc1768.elf"
 
 step "main build"
 cmake -S . -B "$root/main" -DCMAKE_BUILD_TYPE=Release -DIMUFUSE_WERROR=ON >/dev/null

@@ -1,0 +1,37 @@
+# The LPC1768 firmware: its own configure, with Debian's bare-metal toolchain:
+#   cmake -S drivers/lpc1768 -B build/lpc1768 \
+#         -DCMAKE_TOOLCHAIN_FILE=drivers/lpc1768/cmake/arm-none-eabi.cmake
+# builds imufuse-lpc1768.elf, .bin and .hex and prints their size. It links
+# the portable cores of the tree above it, unchanged.
+cmake_minimum_required(VERSION 3.25)
+project(imufuse_lpc1768 LANGUAGES C CXX ASM)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE MinSizeRel CACHE STRING "Build type" FORCE)
+endif()
+option(IMUFUSE_WERROR "Make compiler warnings errors" OFF)
+
+get_filename_component(IMUFUSE_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+function(imufuse_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(IMUFUSE_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+set(IMUFUSE_PORTABLE_ONLY ON)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+add_subdirectory(${IMUFUSE_ROOT}/drivers ${CMAKE_BINARY_DIR}/drivers)
+
+add_executable(imufuse-lpc1768.elf src/startup.cpp src/clock.cpp src/uart0.cpp src/firmware_loop.cpp src/main.cpp)
+target_include_directories(imufuse-lpc1768.elf PRIVATE include)
+target_link_libraries(imufuse-lpc1768.elf PRIVATE imufuse_drivers_core)
+target_link_options(imufuse-lpc1768.elf PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/lpc1768.ld -nostartfiles
+                    --specs=nano.specs --specs=nosys.specs -Wl,-Map=imufuse-lpc1768.map)
+imufuse_warnings(imufuse-lpc1768.elf)
+add_custom_command(TARGET imufuse-lpc1768.elf POST_BUILD
+  COMMAND ${CMAKE_OBJCOPY} -O binary imufuse-lpc1768.elf imufuse-lpc1768.bin
+  COMMAND ${CMAKE_OBJCOPY} -O ihex imufuse-lpc1768.elf imufuse-lpc1768.hex
+  COMMAND ${CMAKE_SIZE} imufuse-lpc1768.elf
+  COMMENT "imufuse-lpc1768: .bin, .hex and the size (text + data in flash, data + bss in RAM)")

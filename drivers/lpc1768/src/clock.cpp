@@ -1,0 +1,96 @@
+#include "lpc1768/clock.hpp"
+
+#include "lpc1768/board.hpp"
+#include "lpc1768/registers.hpp"
+
+namespace lpc1768 {
+namespace {
+
+void pll0_feed() {
+  mmio(sc::kPll0feed) = 0xAA;
+  mmio(sc::kPll0feed) = 0x55;
+}
+
+volatile bool g_tick = false;
+std::uint32_t g_period_us = 1000000 / board::kDefaultRateHz;
+
+}  // namespace
+
+void clock_init() {
+  // 100 MHz needs FLASHTIM = 4 (5 clocks) before the clock rises (§5.4).
+  mmio(sc::kFlashcfg) = (mmio(sc::kFlashcfg) & 0x0FFFU) | (4U << sc::kFlashtimShift);
+  if (mmio(sc::kPll0stat) & sc::kPll0StatConnected) {
+    mmio(sc::kPll0con) = sc::kPll0Enable;  // disconnect
+    pll0_feed();
+  }
+  mmio(sc::kPll0con) = 0;  // disable
+  pll0_feed();
+  mmio(sc::kScs) = sc::kScsOscEn;  // main oscillator, 1..20 MHz range
+  while (!(mmio(sc::kScs) & sc::kScsOscStat)) {
+  }
+  mmio(sc::kClksrcsel) = 1;  // PLL0 from the main oscillator
+  // FCCO = 2 x M x FIN / N = 2 x 25 x 12 MHz / 2 = 300 MHz (275..550 allowed).
+  mmio(sc::kPll0cfg) = (25U - 1U) | ((2U - 1U) << 16);
+  pll0_feed();
+  mmio(sc::kPll0con) = sc::kPll0Enable;
+  pll0_feed();
+  mmio(sc::kCclkcfg) = 3U - 1U;  // CCLK = 300 / 3 = 100 MHz
+  while (!(mmio(sc::kPll0stat) & sc::kPll0StatLock)) {
+  }
+  mmio(sc::kPll0con) = sc::kPll0Enable | sc::kPll0Connect;
+  pll0_feed();
+  while ((mmio(sc::kPll0stat) & (sc::kPll0StatEnabled | sc::kPll0StatConnected)) !=
+         (sc::kPll0StatEnabled | sc::kPll0StatConnected)) {
+  }
+  // TIMER0 and UART0 at CCLK (PCLKSEL0 fields 01), not CCLK/4.
+  mmio(sc::kPclksel0) = (mmio(sc::kPclksel0) & ~((3U << 2) | (3U << 6))) | (1U << 2) | (1U << 6);
+}
+
+CycleClock::CycleClock() {
+  mmio(m3::kDemcr) = mmio(m3::kDemcr) | m3::kDemcrTrcena;
+  mmio(m3::kDwtCyccnt) = 0;
+  mmio(m3::kDwtCtrl) = mmio(m3::kDwtCtrl) | m3::kDwtCyccntena;
+}
+
+std::uint64_t CycleClock::now_ns() {
+  const std::uint32_t c = mmio(m3::kDwtCyccnt);
+  if (c < last_) high_ += 1ULL << 32;  // called far more often than every 42 s
+  last_ = c;
+  return (high_ | c) * (1000000000ULL / board::kCpuHz);
+}
+
+void CycleClock::wait_until_ns(std::uint64_t t) {
+  while (now_ns() < t) {
+  }
+}
+
+void tick_init(std::uint32_t rate_hz) {
+  mmio(sc::kPconp) = mmio(sc::kPconp) | sc::kPconpTim0;
+  mmio(timer0::kTcr) = 2;  // reset
+  mmio(timer0::kPr) = board::kCpuHz / 1000000 - 1;  // 1 MHz: TC counts microseconds
+  tick_set_rate(rate_hz);
+  mmio(timer0::kMcr) = timer0::kMcrMr0Interrupt;  // no reset: TC stays the clock
+  mmio(timer0::kTcr) = 1;
+  mmio(m3::kNvicIser0) = 1U << timer0::kIrq;
+}
+
+void tick_set_rate(std::uint32_t rate_hz) {
+  g_period_us = 1000000 / rate_hz;
+  mmio(timer0::kMr0) = mmio(timer0::kTc) + g_period_us;
+}
+
+std::uint32_t micros() { return mmio(timer0::kTc); }
+
+bool tick_due() {
+  if (!g_tick) return false;
+  g_tick = false;
+  return true;
+}
+
+}  // namespace lpc1768
+
+extern "C" void timer0_irq_handler() {
+  lpc1768::mmio(lpc1768::timer0::kIr) = lpc1768::timer0::kIrMr0;
+  lpc1768::mmio(lpc1768::timer0::kMr0) = lpc1768::mmio(lpc1768::timer0::kMr0) + lpc1768::g_period_us;
+  lpc1768::g_tick = true;
+}

@@ -1,0 +1,85 @@
+#include "lpc1768/firmware_loop.hpp"
+
+namespace lpc1768 {
+
+namespace drv = imufuse::drivers;
+namespace uart = imufuse::drivers::uart;
+
+FirmwareLoop::FirmwareLoop(drv::ParallelBus& bus, ByteLink& link, std::uint32_t rate_hz)
+    : bus_(bus), link_(link), rate_hz_(rate_hz) {}
+
+void FirmwareLoop::build() {
+  drv::MpuSettings settings;
+  settings.sample_rate_hz = rate_hz_;
+  settings.magnetometer = true;  // an MPU-9150's AK8975; a 6050 simply has none
+  const auto specs = drv::one_sensor_per_bus(kSensors, drv::MpuModel::mpu9150, settings);
+  array_.emplace(bus_, std::span(specs.data(), kSensors));
+}
+
+void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
+  array_->read(samples_);
+  array_->read_magnetometers(now_ns, mags_);
+  uart::SampleFrame f;
+  f.seq = seq_++;
+  f.t_us = t_us;
+  f.n = kSensors;
+  for (std::size_t i = 0; i < kSensors; ++i) {
+    uart::SensorRecord& r = f.sensor[i];
+    r.status = samples_[i].status;
+    r.sample_valid = samples_[i].valid;
+    drv::encode_mpu_raw(samples_[i].raw, r.sample);
+    r.mag_valid = mags_[i].valid;
+    r.mag = mags_[i].raw;
+  }
+  std::array<std::uint8_t, uart::kMaxEncoded> out{};
+  send(std::span(out.data(), uart::encode(f, out)));
+  array_->recover(now_ns);
+}
+
+void FirmwareLoop::send(std::span<const std::uint8_t> frame) {
+  if (link_.write(frame) == frame.size()) ++sent_;
+  else ++dropped_;
+}
+
+FirmwareLoop::Action FirmwareLoop::poll() {
+  Action action = Action::none;
+  for (int b; (b = link_.read()) >= 0;) {
+    if (reader_.push(static_cast<std::uint8_t>(b)) == uart::FrameReader::Got::command) answer(reader_.command(), action);
+  }
+  return action;
+}
+
+void FirmwareLoop::answer(const uart::Command& c, Action& action) {
+  uart::Ack a{c.seq, c.op, uart::AckStatus::ok};
+  switch (c.op) {
+    case uart::Op::rate:
+      // The MPU's divider gives 1000/k Hz; the frames need at most ~25 kB/s at 200 Hz.
+      if (c.rate_hz < 4 || c.rate_hz > 500) {
+        a.status = uart::AckStatus::bad_value;
+      } else if (c.rate_hz != rate_hz_) {
+        rate_hz_ = c.rate_hz;
+        action = Action::rate_changed;
+      }
+      break;
+    case uart::Op::bandwidth:
+      if (!(c.gyro_bandwidth_hz > 0) || !(c.accel_bandwidth_hz > 0) || c.gyro_bandwidth_hz >= rate_hz_ / 2.0f ||
+          c.accel_bandwidth_hz >= rate_hz_ / 2.0f) {
+        a.status = uart::AckStatus::bad_value;
+      } else {
+        gyro_bw_hz_ = c.gyro_bandwidth_hz;
+        accel_bw_hz_ = c.accel_bandwidth_hz;
+      }
+      break;
+    case uart::Op::mode:
+      // On-chip fusion is not in this build yet: raw only.
+      if (c.mode != uart::kModeRaw) a.status = uart::AckStatus::bad_value;
+      else mode_ = c.mode;
+      break;
+    case uart::Op::ping: break;
+    default: a.status = uart::AckStatus::unknown_op;
+  }
+  std::array<std::uint8_t, uart::kMaxEncoded> out{};
+  send(std::span(out.data(), uart::encode(a, out)));
+}
+
+}  // namespace lpc1768
