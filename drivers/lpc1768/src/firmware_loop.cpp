@@ -37,7 +37,7 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
 }
 
 void FirmwareLoop::send(std::span<const std::uint8_t> frame) {
-  if (link_.write(frame) == frame.size()) ++sent_;
+  if (link_.write(frame)) ++sent_;
   else ++dropped_;
 }
 

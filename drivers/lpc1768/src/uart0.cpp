@@ -20,17 +20,15 @@ Uart0::Uart0(std::uint32_t baud) {
   mmio(uart0::kIirFcr) = uart0::kFcrEnableAndReset;
 }
 
-std::size_t Uart0::write(std::span<const std::uint8_t> bytes) {
-  std::size_t n = 0;
+bool Uart0::write(std::span<const std::uint8_t> bytes) {
+  const std::size_t used = (tail_ + ring_.size() - head_) % ring_.size();
+  if (bytes.size() > ring_.size() - 1 - used) return false;
   for (std::uint8_t b : bytes) {
-    const std::size_t next = (tail_ + 1) % ring_.size();
-    if (next == head_) break;  // full
     ring_[tail_] = b;
-    tail_ = next;
-    ++n;
+    tail_ = (tail_ + 1) % ring_.size();
   }
   pump();
-  return n;
+  return true;
 }
 
 void Uart0::pump() {

@@ -11,9 +11,9 @@ namespace lpc1768 {
 class ByteLink {
  public:
   virtual ~ByteLink() = default;
-  // Queues what fits; returns how much did (the rest of a frame is dropped
-  // by the caller, which counts it: the host sees a CRC error and resyncs).
-  virtual std::size_t write(std::span<const std::uint8_t> bytes) = 0;
+  // Queues all of `bytes` or, when they do not fit, none: half a frame on
+  // the wire would cost the host the next frame too.
+  virtual bool write(std::span<const std::uint8_t> bytes) = 0;
   // The next received byte, or -1 when none is waiting.
   virtual int read() = 0;
 };

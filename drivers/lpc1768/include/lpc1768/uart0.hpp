@@ -13,7 +13,7 @@ namespace lpc1768 {
 class Uart0 final : public ByteLink {
  public:
   explicit Uart0(std::uint32_t baud);
-  std::size_t write(std::span<const std::uint8_t> bytes) override;
+  bool write(std::span<const std::uint8_t> bytes) override;
   int read() override;
   // Moves what the FIFO takes from the ring; call often.
   void pump();
