@@ -34,6 +34,15 @@ endif()
 
 add_subdirectory(drivers)
 add_subdirectory(vm)
+
+# The portable cores on a Cortex-M3 under QEMU against this host build of the
+# same vectors (tests/m3/run-m3-vectors.sh; label m3).
+add_executable(m3_vectors_host m3/vectors.cpp m3/host_main.cpp)
+target_link_libraries(m3_vectors_host PRIVATE imufuse_fusion_core imufuse_drivers_core)
+imufuse_warnings(m3_vectors_host)
+add_test(NAME m3.vectors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/m3/run-m3-vectors.sh
+         $<TARGET_FILE:m3_vectors_host> ${CMAKE_CURRENT_BINARY_DIR}/m3-build)
+set_tests_properties(m3.vectors PROPERTIES LABELS m3 SKIP_RETURN_CODE 77 TIMEOUT 300)
 if(IMUFUSE_FUZZ)
   add_subdirectory(fuzz)
 endif()

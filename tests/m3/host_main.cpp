@@ -1,0 +1,8 @@
+// The vectors on the host, for run-m3-vectors.sh to compare with the M3's.
+#include <cstdio>
+
+#include "vectors.hpp"
+
+void vectors_print(const char* line) { std::printf("%s\n", line); }
+
+int main() { return vectors_run() ? 0 : 1; }
