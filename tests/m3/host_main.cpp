@@ -4,5 +4,6 @@
 #include "vectors.hpp"
 
 void vectors_print(const char* line) { std::printf("%s\n", line); }
+std::uint64_t vectors_elapsed() { return 0; }
 
 int main() { return vectors_run() ? 0 : 1; }

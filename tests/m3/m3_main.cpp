@@ -23,7 +23,42 @@ std::uintptr_t semihost(std::uintptr_t op, const void* arg) {
   }
 }
 
+// The Cortex-M3's SysTick, free running down from 2^24 - 1 on the processor
+// clock. QEMU (-icount shift=0) runs one instruction a nanosecond of virtual
+// time and clocks SysTick from that time, so its counts are a fixed
+// fraction of the instructions executed; vectors_elapsed() returns
+// instructions, by a loop of known length timed at start.
+volatile std::uint32_t& reg(std::uintptr_t a) { return *reinterpret_cast<volatile std::uint32_t*>(a); }
+constexpr std::uintptr_t kSystCsr = 0xE000E010, kSystRvr = 0xE000E014, kSystCvr = 0xE000E018;
+std::uint32_t g_last = 0;
+std::uint64_t g_ticks = 0;
+double g_instructions_per_tick = 0;
+
+std::uint64_t ticks() {
+  const std::uint32_t now = reg(kSystCvr);
+  g_ticks += (g_last - now) & 0xFFFFFFU;  // it counts down, 24 bits
+  g_last = now;
+  return g_ticks;
+}
+
+void systick_start() {
+  reg(kSystRvr) = 0xFFFFFFU;
+  reg(kSystCvr) = 0;
+  reg(kSystCsr) = 0x5;  // enable, processor clock, no interrupt
+  g_last = reg(kSystCvr);
+  // 2 instructions an iteration (subs, bne): 2 000 000 in all.
+  const std::uint64_t t0 = ticks();
+  std::uint32_t n = 1000000;
+  asm volatile("1: subs %0, %0, #1\n bne 1b" : "+r"(n));
+  const std::uint64_t t1 = ticks();
+  g_instructions_per_tick = t1 > t0 ? 2000000.0 / static_cast<double>(t1 - t0) : 0;
+}
+
 }  // namespace
+
+std::uint64_t vectors_elapsed() {
+  return static_cast<std::uint64_t>(static_cast<double>(ticks()) * g_instructions_per_tick);
+}
 
 void vectors_print(const char* line) {
   char buf[128];
@@ -35,4 +70,7 @@ void vectors_print(const char* line) {
   semihost(0x04, buf);
 }
 
-int main() { exit_with(vectors_run()); }
+int main() {
+  systick_start();
+  exit_with(vectors_run());
+}

@@ -29,7 +29,9 @@ cmake --build "$dir" >/dev/null
 set +e
 # Semihosting writes go to QEMU's stderr, among its own messages: the
 # vectors are the "name value" lines.
-timeout 60 qemu-system-arm -M lm3s6965evb -nographic -monitor none -serial none \
+# -icount shift=0: one nanosecond of virtual time an instruction, so the
+# M3's m3_* figures are instruction counts.
+timeout 60 qemu-system-arm -M lm3s6965evb -nographic -monitor none -serial none -icount shift=0 \
   -semihosting-config enable=on,target=native -kernel "$dir/m3_vectors.elf" >"$dir/qemu.log" 2>&1
 m3_status=$?
 grep -E '^[a-z0-9_]+ [-+0-9.e]+$' "$dir/qemu.log" >"$dir/m3.out" || true
@@ -41,6 +43,7 @@ echo "M3 (QEMU, exit $m3_status):"; cat "$dir/qemu.log"
 [ "$host_status" -eq 0 ] || { echo "m3.vectors: the host build of the vectors failed ($host_status)" >&2; exit 1; }
 [ "$m3_status" -eq 0 ] || { echo "m3.vectors: the M3 build failed its own checks (QEMU exit $m3_status)" >&2; exit 1; }
 awk 'NR == FNR { want[$1] = $2; order[++n] = $1; next }
+     /^m3_/ { next }
      { got[$1] = $2 }
      END {
        bad = 0

@@ -117,8 +117,11 @@ bool engine_and_fusion_vectors() {
   if (pipeline.configure(pc) != fus::PipelineError::None) return false;
   std::array<drv::MpuSample, 4> s{};
   fus::FusedSample out{};
+  std::uint64_t fuse_ticks = 0, read_ticks = 0;
   for (int k = 0; k < 400; ++k) {
+    const std::uint64_t t0 = vectors_elapsed();
     array.read(s);
+    const std::uint64_t t1 = vectors_elapsed();
     fus::ArraySample in;
     in.t_ns = static_cast<std::int64_t>(k) * 5000000;
     in.n_sensors = 4;
@@ -130,7 +133,16 @@ bool engine_and_fusion_vectors() {
       in.sensor[i].valid = s[i].valid ? fus::kAllChannels : 0;
     }
     pipeline.process(in, out);
+    const std::uint64_t t2 = vectors_elapsed();
+    if (k >= 200) {  // after the filters and the health model have settled
+      read_ticks += t1 - t0;
+      fuse_ticks += t2 - t1;
+    }
     array.recover(clock.t += 5000000);
+  }
+  if (fuse_ticks) {
+    print("m3_instructions_per_fused_sample", static_cast<double>(fuse_ticks) / 200);
+    print("m3_instructions_per_engine_read", static_cast<double>(read_ticks) / 200);
   }
   print("sample0_accel_z", s[0].accel[2]);
   print("sample3_gyro_x", s[3].gyro[0]);

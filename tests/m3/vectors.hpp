@@ -3,7 +3,13 @@
 // host and for a Cortex-M3 under QEMU; run-m3-vectors.sh compares the two.
 #pragma once
 
+#include <cstdint>
+
 // Prints one line; the build provides it (stdout on the host, semihosting on the M3).
 void vectors_print(const char* line);
+// A clock in target ticks (instructions under QEMU's -icount shift=0), 0
+// where there is none (the host). Lines whose name starts "m3_" are figures
+// of the M3 alone, not compared.
+std::uint64_t vectors_elapsed();
 // Runs every vector; false when one failed on its own terms.
 bool vectors_run();
