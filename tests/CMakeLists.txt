@@ -37,6 +37,16 @@ add_subdirectory(vm)
 
 # The portable cores on a Cortex-M3 under QEMU against this host build of the
 # same vectors (tests/m3/run-m3-vectors.sh; label m3).
+# The firmware's loop on the host behind a pty, for the serial backend's tests.
+add_executable(imufuse_firmware_sim serial/firmware_sim.cpp ${PROJECT_SOURCE_DIR}/drivers/lpc1768/src/firmware_loop.cpp)
+target_include_directories(imufuse_firmware_sim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/lpc1768/include)
+target_link_libraries(imufuse_firmware_sim PRIVATE imufuse_drivers)
+imufuse_warnings(imufuse_firmware_sim)
+if(TARGET imufuse_integration_tests)
+  add_dependencies(imufuse_integration_tests imufuse_firmware_sim)
+  target_compile_definitions(imufuse_integration_tests PRIVATE FIRMWARE_SIM_BIN="$<TARGET_FILE:imufuse_firmware_sim>")
+endif()
+
 add_executable(m3_vectors_host m3/vectors.cpp m3/host_main.cpp)
 target_link_libraries(m3_vectors_host PRIVATE imufuse_fusion_core imufuse_drivers_core)
 imufuse_warnings(m3_vectors_host)

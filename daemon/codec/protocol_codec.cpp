@@ -344,6 +344,7 @@ void encode_status(const StatusReport& r, std::string& out) {
   }
   put_settings(r.settings, j);
   j["backend"] = r.backend;
+  if (!r.link.empty()) j["link"] = ordered_json(r.link);
   j["sensors"] = std::move(sensors);
   append_line(j, out);
 }

@@ -137,6 +137,8 @@ struct StatusReport {
   Percentiles recent_jitter, recent_latency;
   std::uint32_t clients = 0;
   std::uint64_t dropped = 0;  // samples dropped for slow clients, all clients
+  // The serial link's counters by name (protocol 1.4, backend serial only).
+  std::map<std::string, std::uint64_t> link;
   double uptime_s = 0;
   FilterSettings settings;
   std::string backend;  // "gpio", "i2cdev", "sim", "sim-wire"

@@ -64,6 +64,15 @@ void check_backend(const DaemonConfig& c, const Checker& k) {
                                          count(c.sensors.size(), "sensor") + ", " +
                                          count(g.int_lines.size(), "line") + ")");
   }
+  if (c.backend == Backend::Serial) {
+    if (c.serial.baud != 921600 && c.serial.baud != 460800)
+      k.fail("acquisition.serial.baud", std::to_string(c.serial.baud) + ": the firmware runs at 921600 or 460800");
+    if (c.rate_hz < 4 || c.rate_hz > 500) {
+      char r[32];
+      std::snprintf(r, sizeof r, "%g", c.rate_hz);
+      k.fail("acquisition.rate", std::string(r) + " Hz; the firmware samples at 4..500 Hz");
+    }
+  }
   if (c.backend == Backend::I2cDev) {
     if (c.i2c_buses.empty()) k.fail("acquisition.i2cdev.buses", "no adapters given (e.g. [\"/dev/i2c-1\"])");
     if (c.i2c_buses.size() > max)
@@ -85,6 +94,9 @@ void check_sensors(const DaemonConfig& c, const Checker& k) {
   } else if (c.backend == Backend::I2cDev) {
     buses = c.i2c_buses.size();
     what = "acquisition.i2cdev.buses lists " + std::to_string(buses);
+  } else if (c.backend == Backend::Serial) {
+    buses = 4;
+    what = "the firmware reads 4 buses";
   }
   for (std::size_t i = 0; i < c.sensors.size(); ++i) {
     const std::string key = "sensor[" + std::to_string(i) + "].bus";
@@ -92,6 +104,14 @@ void check_sensors(const DaemonConfig& c, const Checker& k) {
     if (s.bus < 0 || (has_mpu_bus(c.backend) && static_cast<std::size_t>(s.bus) >= buses))
       k.fail(key, std::to_string(s.bus) + ", but " + what +
                       (buses ? " (buses 0.." + std::to_string(buses - 1) + ")" : ": give one per bus"));
+    if (c.backend == Backend::Serial) {
+      // The firmware sets its parts up itself: the daemon only decodes.
+      const std::string p = "sensor[" + std::to_string(i) + "].";
+      if (s.address != 0x68) k.fail(p + "address", "the firmware reads its sensors at 0x68");
+      if (s.gyro_range_dps != 2000) k.fail(p + "gyro_range_dps", "the firmware configures +-2000 deg/s");
+      if (s.accel_range_g != 4) k.fail(p + "accel_range_g", "the firmware configures +-4 g");
+      if (s.dlpf != 3) k.fail(p + "dlpf", "the firmware configures DLPF_CFG 3");
+    }
     if (s.address < 0x08 || s.address > 0x77)
       k.fail("sensor[" + std::to_string(i) + "].address", hex2(s.address) + " is not a 7-bit device address");
     for (std::size_t j = 0; j < i; ++j) {

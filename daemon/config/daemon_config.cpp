@@ -278,7 +278,8 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     // Where the keys that check_acquisition() looks at stand.
     for (const char* key : {"rate", "data_ready"}) c.positions[std::string("acquisition.") + key] = s.where(key);
     s.choice("backend", c.backend, {std::pair{"gpio", Backend::Gpio}, std::pair{"i2cdev", Backend::I2cDev},
-                                     std::pair{"sim", Backend::Sim}, std::pair{"sim-wire", Backend::SimWire}});
+                                     std::pair{"sim", Backend::Sim}, std::pair{"sim-wire", Backend::SimWire},
+                                     std::pair{"serial", Backend::Serial}});
     s.number("rate", c.rate_hz, 1, 8000);
     s.string("data_ready", c.data_ready);
     if (c.data_ready != "timer" && c.data_ready != "int") s.fail("data_ready", "must be \"timer\" or \"int\"");
@@ -314,6 +315,13 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
           c.sim.faults.push_back(*f);
         }
       }
+      ss.finish();
+    }
+    if (const toml::table* t2 = s.table("serial")) {
+      Section ss(*t2, "acquisition.serial.", file);
+      c.positions["acquisition.serial.baud"] = ss.where("baud");
+      ss.string("device", c.serial.device);
+      ss.number("baud", c.serial.baud, 9600, 4000000);
       ss.finish();
     }
     if (const toml::table* i = s.table("i2cdev")) {
@@ -444,6 +452,7 @@ const char* backend_name(Backend b) {
     case Backend::I2cDev: return "i2cdev";
     case Backend::Sim: return "sim";
     case Backend::SimWire: return "sim-wire";
+    case Backend::Serial: return "serial";
   }
   return "?";
 }

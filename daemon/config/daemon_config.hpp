@@ -23,7 +23,7 @@ struct ConfigError : std::runtime_error {
   using std::runtime_error::runtime_error;  // what(): "FILE:LINE:COL: KEY: message"
 };
 
-enum class Backend { Gpio, I2cDev, Sim, SimWire };
+enum class Backend { Gpio, I2cDev, Sim, SimWire, Serial };
 
 struct GpioConfig {
   std::string chip = "gpiochip0";
@@ -33,6 +33,12 @@ struct GpioConfig {
   bool bias_pull_up = true;
   double clock_hz = 400000;
   double stretch_timeout_s = 0.001;  // longest a device may hold SCL low
+};
+
+// [acquisition.serial]: the LPC1768 firmware's UART (SPEC §7).
+struct SerialConfig {
+  std::string device = "/dev/ttyUSB0";
+  unsigned baud = 921600;  // 921600 or 460800
 };
 
 // [acquisition.sim]: the simulated array's motion and faults (and a stall, to
@@ -134,6 +140,7 @@ struct DaemonConfig {
   int frozen_samples = 4;            // identical 14-byte samples in a row that reset a part, 0 = off
   GpioConfig gpio;
   std::vector<std::string> i2c_buses;
+  SerialConfig serial;
   SimConfig sim;
   std::vector<SensorConfig> sensors;
   FusionConfig fusion;

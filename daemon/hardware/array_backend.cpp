@@ -37,6 +37,7 @@ ArrayBackend::ArrayBackend(const config::DaemonConfig& c, const SimWireOptions& 
     case Backend::I2cDev: open_i2cdev(c); break;
     case Backend::SimWire: open_sim_wire(c, sim); break;
     case Backend::Sim: open_sim(c); break;
+    case Backend::Serial: throw std::runtime_error("acquisition.backend: serial is not a bus backend");
   }
 }
 

@@ -12,6 +12,7 @@
 
 #include "daemon_config.hpp"
 #include "imufuse/drivers/mpu_counters.hpp"
+#include "imufuse/drivers/mpu_model.hpp"
 #include "imufuse/fusion/types.hpp"
 
 namespace imufuse::daemon {
@@ -28,6 +29,10 @@ struct SensorInfo {
   // MPU's axes, its sensitivity adjustment in). Empty: no magnetometer.
   std::optional<std::array<double, 3>> magn_scale;
 };
+
+// What the config and the part found say of a sensor, with the datasheet
+// scales of its model and configured ranges; `bus` names where it is.
+SensorInfo make_sensor_info(const config::SensorConfig& s, drivers::MpuModel model, const std::string& bus);
 
 class AcquisitionSource {
  public:
@@ -61,6 +66,9 @@ class AcquisitionSource {
   // its counters in atomics or returns a copy made at a safe point).
   virtual drivers::MpuCounters counters(int sensor) const = 0;
   virtual const char* name() const = 0;
+  // A link between the sensors and the daemon (the serial backend's UART):
+  // its counters by name, for STATUS. Empty for the others.
+  virtual std::vector<std::pair<const char*, std::uint64_t>> link_counters() const { return {}; }
 };
 
 // Builds the source for `config.backend`. Throws std::runtime_error when the

@@ -335,6 +335,7 @@ codec::StatusReport Daemon::status() const {
   r.uptime_s = std::chrono::duration<double>(Clock::now() - started_).count();
   r.settings = settings();
   r.backend = config::backend_name(config_.backend);
+  for (const auto& [name, value] : source_->link_counters()) r.link[name] = value;
   for (std::size_t i = 0; i < source_->sensors().size(); ++i) {
     codec::SensorStatus s;
     s.index = static_cast<int>(i);

@@ -29,29 +29,6 @@ constexpr std::uint64_t kIntSliceNs = 10 * kMs;
 
 [[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
 
-// "MPU-9150" -> "mpu9150": the kernel IIO `name` of the inv_mpu6050 driver.
-std::string model_name(drv::MpuModel m) {
-  std::string s;
-  for (const char* p = drv::mpu_model_info(m).name; *p; ++p) {
-    if (*p != '-') s += static_cast<char>(*p >= 'A' && *p <= 'Z' ? *p - 'A' + 'a' : *p);
-  }
-  return s;
-}
-
-SensorInfo info_for(const config::SensorConfig& s, drv::MpuModel model, const std::string& bus) {
-  const drv::MpuScale scale = drv::make_mpu_scale(model, hardware::gyro_range(s.gyro_range_dps), hardware::accel_range(s.accel_range_g));
-  SensorInfo info;
-  info.model = model_name(model);
-  info.bus = bus;
-  info.address = s.address;
-  info.gyro_scale = scale.gyro_rad_s_per_lsb;
-  info.accel_scale = scale.accel_m_s2_per_lsb;
-  info.temp_scale = scale.temp_c_per_lsb;
-  // IIO: degC = (raw + offset) * scale, so offset = offset_c / scale.
-  info.temp_offset = scale.temp_offset_c / scale.temp_c_per_lsb;
-  return info;
-}
-
 }  // namespace
 
 struct DriverSource::Impl {
@@ -155,7 +132,7 @@ DriverSource::DriverSource(const config::DaemonConfig& config, const SimWireOpti
   // Until start() has identified the parts, what the config says.
   for (const auto& s : config.sensors) {
     const std::string bus = std::string(config::backend_name(config.backend)) + " bus " + std::to_string(s.bus);
-    impl_->info.push_back(info_for(s, hardware::model_hint(s), bus));
+    impl_->info.push_back(make_sensor_info(s, hardware::model_hint(s), bus));
   }
 }
 
@@ -179,7 +156,7 @@ void DriverSource::start() {
   m.check_sensors();
   for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
     const drv::MpuDriver& d = m.array->driver(i);
-    m.info[i] = info_for(cfg.sensors[i], d.model(), m.backend->bus_name(m.array->spec(i).bus));
+    m.info[i] = make_sensor_info(cfg.sensors[i], d.model(), m.backend->bus_name(m.array->spec(i).bus));
     if (d.has_magnetometer()) m.info[i].magn_scale = d.magnetometer_scale();
     else if (cfg.sensors[i].magnetometer)
       log_warning("sensor[%zu].magnetometer: no AK8975 answers behind this %s; its field is not read", i,

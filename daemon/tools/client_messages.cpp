@@ -106,6 +106,8 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
     r.uptime_s = j.value("uptime_s", 0.0);
     read_settings(j, r.settings);
     r.backend = j.at("backend").get<std::string>();
+    if (const auto l = j.find("link"); l != j.end())
+      for (const auto& [name, value] : l->items()) r.link[name] = value.get<std::uint64_t>();
     for (const json& e : j.at("sensors")) {
       codec::SensorStatus s;
       s.index = e.at("index").get<int>();

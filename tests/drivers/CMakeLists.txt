@@ -18,7 +18,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_source.cpp)
     target_link_libraries(imufuse_driver_tests PRIVATE imufused_core)
   else()
     target_sources(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/imufused/driver_source.cpp
-                   ${PROJECT_SOURCE_DIR}/daemon/imufused/log.cpp)
+                   ${PROJECT_SOURCE_DIR}/daemon/imufused/log.cpp ${PROJECT_SOURCE_DIR}/daemon/imufused/sensor_info.cpp)
     target_link_libraries(imufuse_driver_tests PRIVATE imufuse_hardware)
   endif()
   target_include_directories(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/daemon/imufused

@@ -88,6 +88,12 @@ TEST(FirmwareLoop, EveryTickIsOneFrameWithEachSensorsRawSample) {
       const auto az = static_cast<std::int16_t>(s.sample[4] << 8 | s.sample[5]);
       EXPECT_NEAR(az, 8192, 100);
       mags += s.mag_valid;
+      if (s.mag_valid) {
+        // The simulated AK8975's (20, -5, 42) uT, in the MPU's axes, in 0.1 uT.
+        EXPECT_NEAR(s.mag[0], -50, 4);
+        EXPECT_NEAR(s.mag[1], 200, 4);
+        EXPECT_NEAR(s.mag[2], -420, 4);
+      }
     }
     if (k) {
       EXPECT_GT(frames[k].t_us, frames[k - 1].t_us);

@@ -317,6 +317,23 @@ TEST(Config, AcquisitionRulesHoldForAConfigBuiltInCode) {
   EXPECT_EQ(error(c), "code: acquisition.sim.faults: sensor 2 does not exist (sensors 0..1)");
 }
 
+TEST(Config, TheSerialBackendTakesWhatTheFirmwareRuns) {
+  const std::string head = "[acquisition]\nbackend = \"serial\"\n[acquisition.serial]\ndevice = \"/dev/ttyACM0\"\n";
+  const std::string sensor = "[[sensor]]\nbus = 0\n";
+  const DaemonConfig c = parse_config(head + sensor, "t.conf");
+  EXPECT_EQ(c.backend, Backend::Serial);
+  EXPECT_EQ(c.serial.device, "/dev/ttyACM0");
+  EXPECT_EQ(c.serial.baud, 921600U);
+  EXPECT_EQ(error_of(head + "baud = 115200\n" + sensor),
+            "test.conf:5:8: acquisition.serial.baud: 115200: the firmware runs at 921600 or 460800");
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"serial\"\nrate = 1000\n" + sensor),
+            "test.conf:3:8: acquisition.rate: 1000 Hz; the firmware samples at 4..500 Hz");
+  EXPECT_NE(error_of(head + sensor + "gyro_range_dps = 500\n").find("sensor[0].gyro_range_dps: the firmware configures"),
+            std::string::npos);
+  EXPECT_NE(error_of(head + "[[sensor]]\nbus = 4\n").find("sensor[0].bus: 4, but the firmware reads 4 buses (buses 0..3)"),
+            std::string::npos);
+}
+
 TEST(Config, AcquisitionRulesNameTheLineInAFile) {
   EXPECT_EQ(error_of("[acquisition]\nbackend = \"sim-wire\"\nrate = 2000\n"),
             "test.conf:3:8: acquisition.rate: 2000 Hz; the MPU outputs at most 1000 Hz");

@@ -29,7 +29,11 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
     r.sample_valid = samples_[i].valid;
     drv::encode_mpu_raw(samples_[i].raw, r.sample);
     r.mag_valid = mags_[i].valid;
-    r.mag = mags_[i].raw;
+    for (std::size_t a = 0; a < 3; ++a) {
+      // Rounded to 0.1 uT, no std::lround: the M3 build has no libm in the loop.
+      const double units = mags_[i].field[a] / uart::kMagTeslaPerUnit;
+      r.mag[a] = static_cast<std::int16_t>(units < 0 ? units - 0.5 : units + 0.5);
+    }
   }
   std::array<std::uint8_t, uart::kMaxEncoded> out{};
   send(std::span(out.data(), uart::encode(f, out)));

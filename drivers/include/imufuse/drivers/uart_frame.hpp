@@ -16,7 +16,8 @@
 //   9  u8   flags: bit 0 fused output follows the sensors
 //   10 n x { u8 status (BusStatus), u8 valid (bit 0: sample, bit 1: mag),
 //            14 bytes ACCEL_XOUT_H..GYRO_ZOUT_L as read (big-endian),
-//            6 bytes the magnetometer's counts, x y z as i16, MPU axes }
+//            6 bytes the magnetic field, x y z as i16 in 0.1 uT, MPU axes,
+//            its sensitivity adjustment applied (the AK8975's +-1229 uT fits) }
 //   then, with flags bit 0: 6 x f32 gyro xyz (rad/s), accel xyz (m/s^2),
 //            u8 used (sensors fused)
 // A command (host to device), kind = kCommand: u8 kind, u8 version, u16 seq,
@@ -66,8 +67,10 @@ struct SensorRecord {
   bool sample_valid = false;
   bool mag_valid = false;
   std::array<std::uint8_t, 14> sample{};
-  std::array<std::int16_t, 3> mag{};
+  std::array<std::int16_t, 3> mag{};  // 0.1 uT
 };
+
+inline constexpr double kMagTeslaPerUnit = 1e-7;  // SensorRecord::mag
 
 struct SampleFrame {
   std::uint16_t seq = 0;

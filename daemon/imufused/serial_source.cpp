@@ -1,0 +1,236 @@
+#include "serial_source.hpp"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/serial_port.hpp>
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+
+#include "array_setup.hpp"
+#include "imufuse/drivers/monotonic_clock.hpp"
+#include "imufuse/drivers/mpu_sample.hpp"
+#include "imufuse/drivers/uart_frame.hpp"
+
+namespace imufuse::daemon {
+namespace {
+
+namespace asio = boost::asio;
+namespace drv = imufuse::drivers;
+namespace uart = imufuse::drivers::uart;
+
+constexpr std::uint64_t kMs = 1000000ULL;
+constexpr std::uint64_t kAckTimeoutNs = 1000 * kMs;
+constexpr std::uint64_t kSliceNs = 10 * kMs;  // interrupt() is seen within this
+
+[[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
+
+}  // namespace
+
+struct SerialSource::Impl {
+  explicit Impl(const config::DaemonConfig& c) : cfg(c), port(io) {}
+
+  config::DaemonConfig cfg;
+  asio::io_context io;
+  asio::serial_port port;
+  int fd = -1;
+  std::vector<SensorInfo> info;
+  std::vector<drv::MpuScale> scales;
+  uart::FrameReader reader;
+  std::array<std::uint8_t, 512> buf{};
+  std::size_t buf_len = 0, buf_pos = 0;
+  std::uint16_t next_seq = 0;
+  bool have_seq = false;
+  std::uint16_t command_seq = 0;
+  std::uint64_t period_ns = 5 * kMs;
+  std::atomic<bool> interrupted{false};
+  // Published for the I/O thread.
+  std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0};
+  std::array<std::atomic<std::uint64_t>, fusion::kMaxSensors> bad_transfer{}, nack{};
+
+  // The next complete frame of any kind, until `deadline`: Got::nothing on
+  // timeout or interrupt, Got::error on a read error.
+  uart::FrameReader::Got next_frame(std::uint64_t deadline) {
+    for (;;) {
+      while (buf_pos < buf_len) {
+        const auto g = reader.push(buf[buf_pos++]);
+        if (g == uart::FrameReader::Got::error) publish_errors();
+        if (g == uart::FrameReader::Got::samples || g == uart::FrameReader::Got::ack ||
+            g == uart::FrameReader::Got::command)
+          return g;
+      }
+      const std::uint64_t now = drv::monotonic_ns();
+      if (now >= deadline || interrupted.load(std::memory_order_relaxed)) return uart::FrameReader::Got::nothing;
+      pollfd p{fd, POLLIN, 0};
+      const std::uint64_t wait = std::min(deadline - now, kSliceNs);
+      const int r = ::poll(&p, 1, static_cast<int>((wait + kMs - 1) / kMs));
+      if (r < 0 && errno != EINTR) return uart::FrameReader::Got::error;
+      if (r <= 0) continue;
+      const ssize_t n = ::read(fd, buf.data(), buf.size());
+      if (n < 0 && (errno == EAGAIN || errno == EINTR)) continue;
+      if (n <= 0) return uart::FrameReader::Got::error;  // the device went away
+      buf_len = static_cast<std::size_t>(n);
+      buf_pos = 0;
+    }
+  }
+
+  void publish_errors() {
+    const auto& c = reader.counters();
+    crc.store(c.crc, std::memory_order_relaxed);
+    cobs.store(c.cobs, std::memory_order_relaxed);
+    too_long.store(c.too_long, std::memory_order_relaxed);
+    malformed.store(c.malformed, std::memory_order_relaxed);
+  }
+
+  void send(const uart::Command& c) {
+    std::array<std::uint8_t, uart::kMaxEncoded> out{};
+    const std::size_t n = uart::encode(c, out);
+    for (std::size_t done = 0; done < n;) {
+      const ssize_t w = ::write(fd, out.data() + done, n - done);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0 && errno == EAGAIN) {
+        pollfd p{fd, POLLOUT, 0};
+        ::poll(&p, 1, 100);
+        continue;
+      }
+      if (w <= 0) fail("acquisition.serial.device: " + cfg.serial.device + ": write failed: " + std::strerror(errno));
+      done += static_cast<std::size_t>(w);
+    }
+  }
+
+  // Sends a command and waits for its ack, sample frames going by meanwhile.
+  void command(uart::Command c, const char* what) {
+    c.seq = ++command_seq;
+    send(c);
+    const std::uint64_t deadline = drv::monotonic_ns() + kAckTimeoutNs;
+    for (;;) {
+      const auto g = next_frame(deadline);
+      if (g == uart::FrameReader::Got::nothing || g == uart::FrameReader::Got::error)
+        fail("acquisition.serial.device: no answer from the firmware on " + cfg.serial.device + " at " +
+             std::to_string(cfg.serial.baud) + " baud to " + what +
+             " (is the LPC1768 flashed with imufuse-lpc1768 and running, and acquisition.serial.baud its rate?)");
+      if (g != uart::FrameReader::Got::ack || reader.ack().seq != c.seq) continue;
+      if (reader.ack().status != uart::AckStatus::ok)
+        fail(std::string("acquisition.serial: the firmware refused ") + what +
+             (reader.ack().status == uart::AckStatus::bad_value ? " (a value it does not take)" : " (unknown command)"));
+      return;
+    }
+  }
+};
+
+SerialSource::SerialSource(const config::DaemonConfig& config) : impl_(std::make_unique<Impl>(config)) {
+  for (const auto& s : config.sensors) {
+    impl_->info.push_back(make_sensor_info(s, hardware::model_hint(s), "serial sensor " + std::to_string(s.bus)));
+    impl_->scales.push_back(drv::make_mpu_scale(hardware::model_hint(s), hardware::gyro_range(s.gyro_range_dps),
+                                                hardware::accel_range(s.accel_range_g)));
+    // The frames carry the field in 0.1 uT: that is the mirror's count.
+    if (s.magnetometer) impl_->info.back().magn_scale = {{uart::kMagTeslaPerUnit, uart::kMagTeslaPerUnit, uart::kMagTeslaPerUnit}};
+  }
+}
+
+SerialSource::~SerialSource() = default;
+
+void SerialSource::start() {
+  Impl& m = *impl_;
+  config::check_acquisition(m.cfg);
+  boost::system::error_code ec;
+  m.port.open(m.cfg.serial.device, ec);
+  if (ec)
+    fail("acquisition.serial.device: cannot open " + m.cfg.serial.device + ": " + ec.message() +
+         (ec == boost::system::errc::permission_denied ? " (add the user to group dialout)" : ""));
+  using sp = asio::serial_port_base;
+  m.port.set_option(sp::baud_rate(m.cfg.serial.baud), ec);
+  if (!ec) m.port.set_option(sp::character_size(8), ec);
+  if (!ec) m.port.set_option(sp::parity(sp::parity::none), ec);
+  if (!ec) m.port.set_option(sp::stop_bits(sp::stop_bits::one), ec);
+  if (!ec) m.port.set_option(sp::flow_control(sp::flow_control::none), ec);
+  if (ec) fail("acquisition.serial.device: " + m.cfg.serial.device + " is not a serial port that takes " +
+               std::to_string(m.cfg.serial.baud) + " baud 8N1: " + ec.message());
+  m.fd = m.port.native_handle();
+  m.period_ns = static_cast<std::uint64_t>(1e9 / m.cfg.rate_hz);
+  uart::Command rate;
+  rate.op = uart::Op::rate;
+  rate.rate_hz = static_cast<std::uint16_t>(m.cfg.rate_hz);
+  m.command(rate, "set its rate");
+  uart::Command mode;
+  mode.op = uart::Op::mode;
+  mode.mode = uart::kModeRaw;
+  m.command(mode, "send raw samples");
+}
+
+bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) {
+  Impl& m = *impl_;
+  const int n = static_cast<int>(m.cfg.sensors.size());
+  out.n_sensors = n;
+  for (int i = 0; i < n; ++i) out.sensor[static_cast<std::size_t>(i)] = fusion::SensorSample{};
+  // Up to three periods for the next frame: a lost one is not a stalled link.
+  const std::uint64_t deadline = drv::monotonic_ns() + 3 * m.period_ns;
+  uart::FrameReader::Got g = uart::FrameReader::Got::nothing;
+  while ((g = m.next_frame(deadline)) == uart::FrameReader::Got::ack || g == uart::FrameReader::Got::command) {
+  }
+  const std::uint64_t t = drv::monotonic_ns();
+  start_ns = end_ns = static_cast<std::int64_t>(t);
+  out.t_ns = start_ns;
+  if (g != uart::FrameReader::Got::samples) return false;
+
+  const uart::SampleFrame& f = m.reader.samples();
+  m.frames.fetch_add(1, std::memory_order_relaxed);
+  if (m.have_seq && f.seq != m.next_seq)
+    m.seq_gaps.fetch_add(static_cast<std::uint16_t>(f.seq - m.next_seq), std::memory_order_relaxed);
+  m.next_seq = static_cast<std::uint16_t>(f.seq + 1);
+  m.have_seq = true;
+  bool any = false;
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const auto bus = static_cast<std::size_t>(m.cfg.sensors[k].bus);
+    if (bus >= f.n) continue;
+    const uart::SensorRecord& r = f.sensor[bus];
+    if (r.status != drv::BusStatus::ok && r.status != drv::BusStatus::inactive) {
+      m.bad_transfer[k].fetch_add(1, std::memory_order_relaxed);
+      if (r.status == drv::BusStatus::nack) m.nack[k].fetch_add(1, std::memory_order_relaxed);
+    }
+    fusion::SensorSample& o = out.sensor[k];
+    if (r.mag_valid) {
+      o.mag_valid = true;
+      for (std::size_t a = 0; a < 3; ++a) o.mag[a] = r.mag[a] * uart::kMagTeslaPerUnit;
+    }
+    if (!r.sample_valid) continue;
+    drv::MpuSample ms;
+    drv::decode_mpu_sample(drv::parse_mpu_raw(r.sample), m.scales[k], ms);
+    o.gyro = ms.gyro;
+    o.accel = ms.accel;
+    o.temp = ms.temp_c;
+    o.temp_valid = true;
+    o.valid = fusion::kAllChannels;
+    any = true;
+  }
+  return any;
+}
+
+void SerialSource::interrupt() { impl_->interrupted.store(true, std::memory_order_relaxed); }
+
+const std::vector<SensorInfo>& SerialSource::sensors() const { return impl_->info; }
+
+drivers::MpuCounters SerialSource::counters(int sensor) const {
+  drv::MpuCounters c;
+  if (sensor < 0 || static_cast<std::size_t>(sensor) >= impl_->info.size()) return c;
+  c.bad_transfer = impl_->bad_transfer[static_cast<std::size_t>(sensor)].load(std::memory_order_relaxed);
+  c.nack = impl_->nack[static_cast<std::size_t>(sensor)].load(std::memory_order_relaxed);
+  return c;
+}
+
+std::vector<std::pair<const char*, std::uint64_t>> SerialSource::link_counters() const {
+  const Impl& m = *impl_;
+  return {{"frames", m.frames.load(std::memory_order_relaxed)},
+          {"crc_errors", m.crc.load(std::memory_order_relaxed)},
+          {"cobs_errors", m.cobs.load(std::memory_order_relaxed)},
+          {"too_long", m.too_long.load(std::memory_order_relaxed)},
+          {"malformed", m.malformed.load(std::memory_order_relaxed)},
+          {"lost_frames", m.seq_gaps.load(std::memory_order_relaxed)}};
+}
+
+}  // namespace imufuse::daemon

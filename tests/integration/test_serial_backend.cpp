@@ -1,0 +1,174 @@
+// backend = "serial" end to end (issue 14, part 3): the firmware's main loop
+// built for the host (imufuse_firmware_sim, the wire-level simulator behind
+// its line port) writes its frames into a pty; imufused reads the other end
+// and a socket client gets fused data that came through the UART path. Then
+// bit flips, cut frames and a cable pulled mid-frame: no crash, the stream
+// goes on, and every bad frame is counted in STATUS.
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "daemon_process.hpp"
+#include "temp_dir.hpp"
+
+using imufuse::test::DaemonProcess;
+using imufuse::test::TempDir;
+using imufuse::test::TestClient;
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+
+namespace {
+
+// The firmware on the far side of a pty, killed with the test.
+class FirmwareSim {
+ public:
+  explicit FirmwareSim(const std::vector<std::string>& args) {
+    int out[2];
+    if (::pipe(out) != 0) throw std::runtime_error("pipe");
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::dup2(out[1], 1);
+      ::close(out[0]);
+      std::vector<char*> argv{const_cast<char*>(FIRMWARE_SIM_BIN)};
+      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      ::execv(FIRMWARE_SIM_BIN, argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    char buf[256];
+    const ssize_t n = ::read(out[0], buf, sizeof buf - 1);
+    ::close(out[0]);
+    if (n <= 1) throw std::runtime_error("imufuse_firmware_sim printed no pty");
+    pty_.assign(buf, static_cast<std::size_t>(n - 1));  // without the newline
+  }
+  ~FirmwareSim() {
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+  }
+  const std::string& pty() const { return pty_; }
+
+ private:
+  pid_t pid_ = -1;
+  std::string pty_;
+};
+
+std::string config_for(const std::string& device) {
+  std::string c = "[acquisition]\nbackend = \"serial\"\n[acquisition.serial]\ndevice = \"" + device + "\"\n";
+  for (int i = 0; i < 4; ++i) {
+    c += "[[sensor]]\nbus = " + std::to_string(i) + "\nmodel = \"mpu9150\"\n";
+    if (i == 0) c += "magnetometer = true\n";
+    c += "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n";
+  }
+  return c;
+}
+
+std::unique_ptr<DaemonProcess> start_daemon(const TempDir& d, const std::string& device) {
+  imufuse::test::write_file(d.path("serial.conf"), config_for(device));
+  return std::make_unique<DaemonProcess>(IMUFUSED_BIN, std::vector<std::string>{"--config", d.path("serial.conf")},
+                                         d.dir().string());
+}
+
+json status_of(const DaemonProcess& p) {
+  TestClient c(p.socket_path());
+  c.send("{\"cmd\":\"status\"}\n");
+  const auto s = c.line_of("STATUS", 5000ms);
+  return s ? json::parse(*s) : json();
+}
+
+TEST(SerialBackend, FusedDataComesThroughTheUartPath) {
+  FirmwareSim fw({});
+  TempDir d;
+  auto p = start_daemon(d, fw.pty());
+  TestClient c(p->socket_path());
+  ASSERT_TRUE(c.line_of("VERSION")) << p->log();
+  c.send("{\"cmd\":\"watch\",\"raw\":true}\n");
+  ASSERT_TRUE(c.line_of("WATCH"));
+  int samples = 0, with_mag = 0;
+  for (; samples < 100; ++samples) {
+    const auto l = c.line_of("IMU", 5000ms);
+    ASSERT_TRUE(l) << p->log();
+    const json j = json::parse(*l);
+    EXPECT_EQ(j["used"], 15) << *l;
+    EXPECT_NEAR(j["accel"][2].get<double>(), 9.80665, 0.05) << "the simulated parts sit level";
+    if (j["raw"][0].contains("mag")) {
+      ++with_mag;
+      // The simulated AK8975's (20, -5, 42) uT, MPU axes, in 0.1 uT steps.
+      EXPECT_NEAR(j["raw"][0]["mag"][1].get<double>() * 1e6, 20, 0.5);
+    }
+  }
+  EXPECT_GE(with_mag, 30) << "the magnetometer every other frame";
+  // The measured rate needs a second or two of samples.
+  json s = status_of(*p);
+  for (int k = 0; k < 40 && s.value("rate", 0.0) == 0.0; ++k) {
+    std::this_thread::sleep_for(100ms);
+    s = status_of(*p);
+  }
+  ASSERT_TRUE(s.contains("link")) << s.dump();
+  EXPECT_GE(s["link"]["frames"].get<std::uint64_t>(), 100U);
+  for (const char* k : {"crc_errors", "cobs_errors", "too_long", "malformed", "lost_frames"})
+    EXPECT_EQ(s["link"][k], 0) << k << ": " << s.dump();
+  EXPECT_EQ(s["backend"], "serial");
+  EXPECT_NEAR(s["rate"].get<double>(), 200, 20) << "the firmware's frames pace the cycle";
+}
+
+TEST(SerialBackend, BitFlipsCutFramesAndAPulledCableAreCountedAndTheStreamGoesOn) {
+  FirmwareSim fw({"--flip-every", "10", "--cut-every", "37", "--pull-at", "1.0"});
+  TempDir d;
+  auto p = start_daemon(d, fw.pty());
+  TestClient c(p->socket_path());
+  ASSERT_TRUE(c.line_of("VERSION")) << p->log();
+  c.send("{\"cmd\":\"watch\"}\n");
+  ASSERT_TRUE(c.line_of("WATCH"));
+  // Through the pull at 1 s and beyond: samples keep coming.
+  const auto t0 = std::chrono::steady_clock::now();
+  int samples = 0;
+  while (std::chrono::steady_clock::now() - t0 < 2500ms) {
+    if (c.line_of("IMU", 2000ms)) ++samples;
+    else break;
+  }
+  EXPECT_GE(samples, 300) << p->log();
+  EXPECT_TRUE(c.line_of("IMU", 2000ms)) << "still streaming after the cable came back\n" << p->log();
+  const json s = status_of(*p);
+  ASSERT_TRUE(s.contains("link")) << s.dump();
+  const auto& l = s["link"];
+  const std::uint64_t frames = l["frames"], bad = l["crc_errors"].get<std::uint64_t>() + l["cobs_errors"].get<std::uint64_t>() +
+                                                  l["too_long"].get<std::uint64_t>() + l["malformed"].get<std::uint64_t>();
+  // One frame in 10 flipped and one in 37 cut: each costs its own frame
+  // (a cut one and the frame it runs into are read as one bad frame).
+  EXPECT_GE(bad, frames / 12) << s.dump();
+  EXPECT_LE(bad, frames / 5) << "no more lost than were damaged: resynchronised within a frame\n" << s.dump();
+  EXPECT_GE(l["lost_frames"].get<std::uint64_t>(), bad) << "every bad frame is a gap in seq, the pull's too\n" << s.dump();
+  EXPECT_FALSE(p->wait(0ms).has_value()) << "the daemon is still running";
+}
+
+TEST(SerialBackend, ADeviceThatDoesNotAnswerIsOneClearLine) {
+  // A pty with nothing behind it: the rate command gets no ack.
+  const int m = posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(m, 0);
+  ASSERT_EQ(grantpt(m), 0);
+  ASSERT_EQ(unlockpt(m), 0);
+  const std::string pty = ptsname(m);
+  TempDir d;
+  imufuse::test::write_file(d.path("serial.conf"), config_for(pty));
+  DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("serial.conf")}, d.dir().string(), {}, true, false);
+  const auto status = p.wait(15s);
+  ::close(m);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_NE(*status, 0);
+  EXPECT_NE(p.log().find("acquisition.serial.device: no answer from the firmware on " + pty), std::string::npos)
+      << p.log();
+}
+
+}  // namespace

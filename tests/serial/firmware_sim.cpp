@@ -1,0 +1,120 @@
+// imufuse_firmware_sim: the firmware's main loop built for the host, with the
+// wire-level simulator behind its line port and a pty for its UART, paced in
+// real time like the board. Prints the pty's path on stdout, then runs until
+// killed. For the serial backend's end-to-end tests, it can also damage its
+// own output:
+//   --flip-every N     flip one bit in every Nth frame
+//   --cut-every N      send only the first half of every Nth frame
+//   --pull-at S        at S seconds, stop in the middle of a frame for 0.5 s
+//                      (a cable pulled and put back)
+#include <fcntl.h>
+#include <stdlib.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "imufuse/drivers/monotonic_clock.hpp"
+#include "imufuse/drivers/sim/sim_arrays.hpp"
+#include "imufuse/drivers/sim/sim_wire_clock.hpp"
+#include "lpc1768/firmware_loop.hpp"
+
+namespace {
+
+namespace drv = imufuse::drivers;
+
+struct Damage {
+  long flip_every = 0, cut_every = 0;
+  double pull_at_s = -1;
+};
+
+// The pty's master side as the firmware's UART, damaging frames on request.
+class PtyLink final : public lpc1768::ByteLink {
+ public:
+  PtyLink(int fd, const Damage& d) : fd_(fd), damage_(d), t0_(drv::monotonic_ns()) {}
+  bool write(std::span<const std::uint8_t> bytes) override {
+    std::vector<std::uint8_t> f(bytes.begin(), bytes.end());
+    ++n_;
+    std::size_t len = f.size();
+    if (damage_.flip_every > 0 && n_ % damage_.flip_every == 0) f[f.size() / 3] ^= 0x10;
+    if (damage_.cut_every > 0 && n_ % damage_.cut_every == 0) len = f.size() / 2;
+    if (damage_.pull_at_s >= 0 && !pulled_ && drv::monotonic_ns() - t0_ > damage_.pull_at_s * 1e9) {
+      pulled_ = true;
+      put(f.data(), f.size() / 2);
+      usleep(500000);
+      return true;
+    }
+    put(f.data(), len);
+    return true;
+  }
+  int read() override {
+    std::uint8_t b = 0;
+    return ::read(fd_, &b, 1) == 1 ? b : -1;
+  }
+
+ private:
+  void put(const std::uint8_t* p, std::size_t n) {
+    while (n) {
+      const ssize_t w = ::write(fd_, p, n);
+      if (w <= 0) {
+        if (w < 0 && errno == EAGAIN) {
+          usleep(1000);  // nobody reading yet: the kernel's buffer is full
+          continue;
+        }
+        return;
+      }
+      p += w;
+      n -= static_cast<std::size_t>(w);
+    }
+  }
+  int fd_;
+  Damage damage_;
+  std::uint64_t t0_;
+  long n_ = 0;
+  bool pulled_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Damage d;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--flip-every") d.flip_every = std::atol(argv[i + 1]);
+    else if (a == "--cut-every") d.cut_every = std::atol(argv[i + 1]);
+    else if (a == "--pull-at") d.pull_at_s = std::atof(argv[i + 1]);
+    else {
+      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S]\n");
+      return 64;
+    }
+  }
+  const int fd = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
+  if (fd < 0 || grantpt(fd) != 0 || unlockpt(fd) != 0) {
+    std::perror("imufuse_firmware_sim: pty");
+    return 71;
+  }
+  termios t{};
+  tcgetattr(fd, &t);
+  cfmakeraw(&t);
+  tcsetattr(fd, TCSANOW, &t);
+  std::printf("%s\n", ptsname(fd));
+  std::fflush(stdout);
+
+  drv::sim::SimWireArray sims(4, drv::MpuModel::mpu9150, true, drv::BitBangTiming::for_rate(400000));
+  drv::sim::SimWireClock clock(sims.port(), true);
+  PtyLink link(fd, d);
+  lpc1768::FirmwareLoop loop(sims.bus(), link, 200);
+  loop.bring_up(clock);
+  std::uint64_t next = drv::monotonic_ns();
+  const std::uint64_t t0 = next;
+  for (;;) {
+    if (loop.poll() == lpc1768::FirmwareLoop::Action::rate_changed) loop.bring_up(clock);
+    next += 1000000000ULL / loop.rate_hz();
+    drv::sleep_until_monotonic(next);
+    const std::uint64_t now = clock.now();
+    loop.tick(now, static_cast<std::uint32_t>((now - t0) / 1000));
+  }
+}
