@@ -148,6 +148,7 @@ void Daemon::drain() {
     ++published_;
     ++rate_count_;
     server_->publish(latest_);
+    if (mirror_) mirror_->observe(latest_);
     stamps[n++] = latest_.fused.t_ns;
     if (n == stamps.size()) {
       flush();

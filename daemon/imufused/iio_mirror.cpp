@@ -415,10 +415,9 @@ void IioMirror::update(const OutputSample& o) {
       if (s.has(3 + a)) write_raw(dev, RawValue(kAccelX + a), lsb(s.accel[a], info.accel_scale));
     }
     if (s.temp_valid) write_raw(dev, kTemp, std::llround(s.temp / info.temp_scale - info.temp_offset));
-    if (s.mag_valid && info.magn_scale) {
-      for (int a = 0; a < 3; ++a)
-        write_raw(dev, RawValue(kMagnX + a), std::llround(s.mag[static_cast<std::size_t>(a)] /
-                                                          (*info.magn_scale)[static_cast<std::size_t>(a)]));
+    if (have_mag_[i] && info.magn_scale) {
+      for (std::size_t a = 0; a < 3; ++a)
+        write_raw(dev, RawValue(kMagnX + static_cast<int>(a)), std::llround(latest_mag_[i][a] / (*info.magn_scale)[a]));
     }
     const HealthSnapshot& h = o.health[i];
     std::string text = fusion::health_state_name(h.state);

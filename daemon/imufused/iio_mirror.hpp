@@ -68,6 +68,17 @@ class IioMirror {
   void create(const std::vector<SensorInfo>& sensors, double gyro_bandwidth_hz, double accel_bandwidth_hz);
   // Rewrites the sample files from the latest sample.
   void update(const OutputSample& latest);
+  // Every sample, not only those update() sees: a magnetometer's field
+  // comes at its own rate (every other sample at 200 Hz), so the mirror
+  // keeps each sensor's newest.
+  void observe(const OutputSample& sample) {
+    for (std::size_t i = 0; i < sensors_.size() && i < latest_mag_.size(); ++i) {
+      const fusion::SensorSample& s = sample.input.sensor[i];
+      if (!s.mag_valid) continue;
+      latest_mag_[i] = s.mag;
+      have_mag_[i] = true;
+    }
+  }
 
   // A user wrote a bandwidth file: what they asked for. Invalid writes are
   // reverted to `current` here and logged; valid ones are returned for the
@@ -138,6 +149,8 @@ class IioMirror {
   int inotify_fd_ = -1;  // -1: no inotify; removals are then noticed when a write fails
   int root_watch_ = -1;
   int removals_waiting_ = 0;  // polls the repair has waited for a removal still going on
+  std::array<fusion::Vec3, fusion::kMaxSensors> latest_mag_{};
+  std::array<bool, fusion::kMaxSensors> have_mag_{};
 };
 
 }  // namespace imufuse::daemon
