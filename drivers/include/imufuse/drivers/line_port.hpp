@@ -1,6 +1,6 @@
 // What the bit-bang engine needs from the pins: three line operations, each one
 // call whatever the number of buses, plus a clock. Implemented by the libgpiod
-// port, the wire-level simulator and (later) the LPC1768 FIO registers.
+// port, the wire-level simulator and the LPC1768 FIO registers (lpc1768::FioLinePort).
 //
 // Levels are bit masks, 1 = released (pulled high), 0 = driven low: the lines
 // are open-drain, so "1" never drives anything.
