@@ -67,11 +67,18 @@ void check_backend(const DaemonConfig& c, const Checker& k) {
   if (c.backend == Backend::Serial) {
     if (c.serial.baud != 921600 && c.serial.baud != 460800)
       k.fail("acquisition.serial.baud", std::to_string(c.serial.baud) + ": the firmware runs at 921600 or 460800");
-    if (c.rate_hz < 4 || c.rate_hz > 500) {
-      char r[32];
-      std::snprintf(r, sizeof r, "%g", c.rate_hz);
-      k.fail("acquisition.rate", std::string(r) + " Hz; the firmware samples at 4..500 Hz");
-    }
+    char r[32];
+    std::snprintf(r, sizeof r, "%g", c.rate_hz);
+    const auto hz = static_cast<long>(c.rate_hz);
+    if (c.rate_hz < 4 || c.rate_hz > 500 || hz != c.rate_hz || 1000 % hz != 0)
+      k.fail("acquisition.rate", std::string(r) + " Hz; the firmware samples at 1000/k Hz from 4 to 500 (4, 5, 8, "
+                                                  "10, 20, 25, 40, 50, 100, 125, 200, 250, 500)");
+    // Whole frames (127 bytes with the fused block, 10 bits a byte) within
+    // 70 % of the link, so the UART drains between ticks.
+    if (c.rate_hz * 127 * 10 > 0.7 * c.serial.baud)
+      k.fail("acquisition.rate", std::string(r) + " Hz is more than " + std::to_string(c.serial.baud) +
+                                     " baud carries (at most " +
+                                     std::to_string(static_cast<long>(0.7 * c.serial.baud / 1270)) + " Hz)");
   }
   if (c.backend == Backend::I2cDev) {
     if (c.i2c_buses.empty()) k.fail("acquisition.i2cdev.buses", "no adapters given (e.g. [\"/dev/i2c-1\"])");

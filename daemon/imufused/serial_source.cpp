@@ -1,6 +1,7 @@
 #include "serial_source.hpp"
 
 #include <poll.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -49,7 +50,8 @@ struct SerialSource::Impl {
   std::uint64_t period_ns = 5 * kMs;
   std::atomic<bool> interrupted{false};
   // Published for the I/O thread.
-  std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0};
+  std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0}, restarts{0},
+      read_errors{0};
   std::array<std::atomic<std::uint64_t>, fusion::kMaxSensors> bad_transfer{}, nack{};
 
   // The next complete frame of any kind, until `deadline`: Got::nothing on
@@ -86,26 +88,44 @@ struct SerialSource::Impl {
     malformed.store(c.malformed, std::memory_order_relaxed);
   }
 
-  void send(const uart::Command& c) {
+  // Writes a whole command within a second; false when the port would not take it.
+  bool send(const uart::Command& c) {
     std::array<std::uint8_t, uart::kMaxEncoded> out{};
     const std::size_t n = uart::encode(c, out);
+    const std::uint64_t deadline = drv::monotonic_ns() + kAckTimeoutNs;
     for (std::size_t done = 0; done < n;) {
       const ssize_t w = ::write(fd, out.data() + done, n - done);
       if (w < 0 && errno == EINTR) continue;
       if (w < 0 && errno == EAGAIN) {
+        if (drv::monotonic_ns() >= deadline || interrupted.load(std::memory_order_relaxed)) return false;
         pollfd p{fd, POLLOUT, 0};
-        ::poll(&p, 1, 100);
+        ::poll(&p, 1, 10);
         continue;
       }
-      if (w <= 0) fail("acquisition.serial.device: " + cfg.serial.device + ": write failed: " + std::strerror(errno));
+      if (w <= 0) return false;
       done += static_cast<std::size_t>(w);
     }
+    return true;
+  }
+
+  uart::Command rate_command() const {
+    uart::Command c;
+    c.op = uart::Op::rate;
+    c.rate_hz = static_cast<std::uint16_t>(cfg.rate_hz);
+    return c;
+  }
+  uart::Command raw_mode_command() const {
+    uart::Command c;
+    c.op = uart::Op::mode;
+    c.mode = uart::kModeRaw;
+    return c;
   }
 
   // Sends a command and waits for its ack, sample frames going by meanwhile.
   void command(uart::Command c, const char* what) {
     c.seq = ++command_seq;
-    send(c);
+    if (!send(c))
+      fail("acquisition.serial.device: " + cfg.serial.device + " does not take what is written to it (to " + what + ")");
     const std::uint64_t deadline = drv::monotonic_ns() + kAckTimeoutNs;
     for (;;) {
       const auto g = next_frame(deadline);
@@ -152,14 +172,13 @@ void SerialSource::start() {
                std::to_string(m.cfg.serial.baud) + " baud 8N1: " + ec.message());
   m.fd = m.port.native_handle();
   m.period_ns = static_cast<std::uint64_t>(1e9 / m.cfg.rate_hz);
-  uart::Command rate;
-  rate.op = uart::Op::rate;
-  rate.rate_hz = static_cast<std::uint16_t>(m.cfg.rate_hz);
-  m.command(rate, "set its rate");
-  uart::Command mode;
-  mode.op = uart::Op::mode;
-  mode.mode = uart::kModeRaw;
-  m.command(mode, "send raw samples");
+  m.command(m.rate_command(), "set its rate");
+  m.command(m.raw_mode_command(), "send raw samples");
+  // What came before the acks is stale by the time the cycle starts: the
+  // first sample is the next frame.
+  ::tcflush(m.fd, TCIFLUSH);
+  m.buf_len = m.buf_pos = 0;
+  m.have_seq = false;
 }
 
 bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) {
@@ -175,12 +194,32 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   const std::uint64_t t = drv::monotonic_ns();
   start_ns = end_ns = static_cast<std::int64_t>(t);
   out.t_ns = start_ns;
+  if (g == uart::FrameReader::Got::error) {
+    // The port failed (a USB adapter unplugged): count it and wait out the
+    // period, so the cycle does not spin on a dead descriptor.
+    m.read_errors.fetch_add(1, std::memory_order_relaxed);
+    drv::sleep_until_monotonic(deadline);
+    return false;
+  }
   if (g != uart::FrameReader::Got::samples) return false;
 
   const uart::SampleFrame& f = m.reader.samples();
   m.frames.fetch_add(1, std::memory_order_relaxed);
-  if (m.have_seq && f.seq != m.next_seq)
-    m.seq_gaps.fetch_add(static_cast<std::uint16_t>(f.seq - m.next_seq), std::memory_order_relaxed);
+  const auto gap = static_cast<std::uint16_t>(f.seq - m.next_seq);
+  if (m.have_seq && gap >= 32768) {
+    // seq went back: the firmware restarted (reset, brown-out, reflash) at
+    // its default rate. Not lost frames: set it up again; the acks are
+    // skipped by the reads that follow.
+    m.restarts.fetch_add(1, std::memory_order_relaxed);
+    uart::Command c = m.rate_command();
+    c.seq = ++m.command_seq;
+    m.send(c);
+    c = m.raw_mode_command();
+    c.seq = ++m.command_seq;
+    m.send(c);
+  } else if (m.have_seq && gap != 0) {
+    m.seq_gaps.fetch_add(gap, std::memory_order_relaxed);
+  }
   m.next_seq = static_cast<std::uint16_t>(f.seq + 1);
   m.have_seq = true;
   bool any = false;
@@ -230,7 +269,9 @@ std::vector<std::pair<const char*, std::uint64_t>> SerialSource::link_counters()
           {"cobs_errors", m.cobs.load(std::memory_order_relaxed)},
           {"too_long", m.too_long.load(std::memory_order_relaxed)},
           {"malformed", m.malformed.load(std::memory_order_relaxed)},
-          {"lost_frames", m.seq_gaps.load(std::memory_order_relaxed)}};
+          {"lost_frames", m.seq_gaps.load(std::memory_order_relaxed)},
+          {"restarts", m.restarts.load(std::memory_order_relaxed)},
+          {"read_errors", m.read_errors.load(std::memory_order_relaxed)}};
 }
 
 }  // namespace imufuse::daemon

@@ -66,6 +66,7 @@ class In {
 
 // Payload, CRC, COBS, delimiter: the frame as the UART sends it.
 std::size_t finish(std::span<std::uint8_t> payload, std::size_t n, std::span<std::uint8_t> out) {
+  if (n + 2 > payload.size()) return 0;  // no room for the CRC: a bug in the caller's buffer size
   const std::uint16_t crc = crc16_ccitt_false(payload.first(n));
   payload[n] = static_cast<std::uint8_t>(crc);
   payload[n + 1] = static_cast<std::uint8_t>(crc >> 8);

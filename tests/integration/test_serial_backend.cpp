@@ -80,6 +80,30 @@ std::unique_ptr<DaemonProcess> start_daemon(const TempDir& d, const std::string&
                                          d.dir().string());
 }
 
+// The firmware, the daemon on its pty, and a client watching the stream.
+struct Watched {
+  explicit Watched(const std::vector<std::string>& fw_args)
+      : fw(fw_args), p(start_daemon(d, fw.pty())), c(p->socket_path()) {}
+  // Connected and watching; false (with the log in the failure) if not.
+  ::testing::AssertionResult watch() {
+    if (!c.line_of("VERSION")) return ::testing::AssertionFailure() << p->log();
+    c.send("{\"cmd\":\"watch\"}\n");
+    if (!c.line_of("WATCH")) return ::testing::AssertionFailure() << "no WATCH";
+    return ::testing::AssertionSuccess();
+  }
+  // Samples read until `how_long` has passed or the stream stopped for 2 s.
+  int samples_for(std::chrono::milliseconds how_long) {
+    const auto t0 = std::chrono::steady_clock::now();
+    int n = 0;
+    while (std::chrono::steady_clock::now() - t0 < how_long && c.line_of("IMU", 2000ms)) ++n;
+    return n;
+  }
+  FirmwareSim fw;
+  TempDir d;
+  std::unique_ptr<DaemonProcess> p;
+  TestClient c;
+};
+
 json status_of(const DaemonProcess& p) {
   TestClient c(p.socket_path());
   c.send("{\"cmd\":\"status\"}\n");
@@ -124,21 +148,11 @@ TEST(SerialBackend, FusedDataComesThroughTheUartPath) {
 }
 
 TEST(SerialBackend, BitFlipsCutFramesAndAPulledCableAreCountedAndTheStreamGoesOn) {
-  FirmwareSim fw({"--flip-every", "10", "--cut-every", "37", "--pull-at", "1.0"});
-  TempDir d;
-  auto p = start_daemon(d, fw.pty());
-  TestClient c(p->socket_path());
-  ASSERT_TRUE(c.line_of("VERSION")) << p->log();
-  c.send("{\"cmd\":\"watch\"}\n");
-  ASSERT_TRUE(c.line_of("WATCH"));
+  Watched w({"--flip-every", "10", "--cut-every", "37", "--pull-at", "1.0"});
+  ASSERT_TRUE(w.watch());
+  auto& [fw, d, p, c] = w;
   // Through the pull at 1 s and beyond: samples keep coming.
-  const auto t0 = std::chrono::steady_clock::now();
-  int samples = 0;
-  while (std::chrono::steady_clock::now() - t0 < 2500ms) {
-    if (c.line_of("IMU", 2000ms)) ++samples;
-    else break;
-  }
-  EXPECT_GE(samples, 300) << p->log();
+  EXPECT_GE(w.samples_for(2500ms), 300) << p->log();
   EXPECT_TRUE(c.line_of("IMU", 2000ms)) << "still streaming after the cable came back\n" << p->log();
   const json s = status_of(*p);
   ASSERT_TRUE(s.contains("link")) << s.dump();
@@ -151,6 +165,17 @@ TEST(SerialBackend, BitFlipsCutFramesAndAPulledCableAreCountedAndTheStreamGoesOn
   EXPECT_LE(bad, frames / 5) << "no more lost than were damaged: resynchronised within a frame\n" << s.dump();
   EXPECT_GE(l["lost_frames"].get<std::uint64_t>(), bad) << "every bad frame is a gap in seq, the pull's too\n" << s.dump();
   EXPECT_FALSE(p->wait(0ms).has_value()) << "the daemon is still running";
+}
+
+TEST(SerialBackend, AFirmwareThatRestartsIsSetUpAgainNotCountedAsLostFrames) {
+  Watched w({"--restart-at", "0.8"});
+  ASSERT_TRUE(w.watch());
+  auto& p = w.p;
+  EXPECT_GE(w.samples_for(1800ms), 250) << p->log();
+  const json s = status_of(*p);
+  ASSERT_TRUE(s.contains("link")) << s.dump();
+  EXPECT_EQ(s["link"]["restarts"], 1) << s.dump();
+  EXPECT_LT(s["link"]["lost_frames"].get<std::uint64_t>(), 100U) << "the reset's 100 ms, not a seq wrap\n" << s.dump();
 }
 
 TEST(SerialBackend, ADeviceThatDoesNotAnswerIsOneClearLine) {

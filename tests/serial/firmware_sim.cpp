@@ -7,6 +7,7 @@
 //   --cut-every N      send only the first half of every Nth frame
 //   --pull-at S        at S seconds, stop in the middle of a frame for 0.5 s
 //                      (a cable pulled and put back)
+//   --restart-at S     at S seconds, start again from reset (seq 0, 200 Hz)
 #include <fcntl.h>
 #include <stdlib.h>
 #include <termios.h>
@@ -14,6 +15,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,7 @@ namespace drv = imufuse::drivers;
 struct Damage {
   long flip_every = 0, cut_every = 0;
   double pull_at_s = -1;
+  double restart_at_s = -1;
 };
 
 // The pty's master side as the firmware's UART, damaging frames on request.
@@ -86,8 +89,9 @@ int main(int argc, char** argv) {
     if (a == "--flip-every") d.flip_every = std::atol(argv[i + 1]);
     else if (a == "--cut-every") d.cut_every = std::atol(argv[i + 1]);
     else if (a == "--pull-at") d.pull_at_s = std::atof(argv[i + 1]);
+    else if (a == "--restart-at") d.restart_at_s = std::atof(argv[i + 1]);
     else {
-      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S]\n");
+      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S]\n");
       return 64;
     }
   }
@@ -106,12 +110,25 @@ int main(int argc, char** argv) {
   drv::sim::SimWireArray sims(4, drv::MpuModel::mpu9150, true, drv::BitBangTiming::for_rate(400000));
   drv::sim::SimWireClock clock(sims.port(), true);
   PtyLink link(fd, d);
-  lpc1768::FirmwareLoop loop(sims.bus(), link, 200);
-  loop.bring_up(clock);
+  std::optional<lpc1768::FirmwareLoop> fw;
+  fw.emplace(sims.bus(), link, 200);
+  fw->bring_up(clock);
   std::uint64_t next = drv::monotonic_ns();
   const std::uint64_t t0 = next;
+  bool restarted = false;
   for (;;) {
-    if (loop.poll() == lpc1768::FirmwareLoop::Action::rate_changed) loop.bring_up(clock);
+    lpc1768::FirmwareLoop& loop = *fw;
+    if (d.restart_at_s >= 0 && !restarted && drv::monotonic_ns() - t0 > d.restart_at_s * 1e9) {
+      restarted = true;  // as after a reset: everything from the start, seq 0, the default rate
+      fw.emplace(sims.bus(), link, 200);
+      fw->bring_up(clock);
+      next = drv::monotonic_ns();
+      continue;
+    }
+    if (loop.poll() == lpc1768::FirmwareLoop::Action::rate_changed) {
+      loop.bring_up(clock);
+      next = drv::monotonic_ns();  // late ticks are not made up for, as on the board
+    }
     next += 1000000000ULL / loop.rate_hz();
     drv::sleep_until_monotonic(next);
     const std::uint64_t now = clock.now();

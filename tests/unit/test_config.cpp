@@ -327,7 +327,11 @@ TEST(Config, TheSerialBackendTakesWhatTheFirmwareRuns) {
   EXPECT_EQ(error_of(head + "baud = 115200\n" + sensor),
             "test.conf:5:8: acquisition.serial.baud: 115200: the firmware runs at 921600 or 460800");
   EXPECT_EQ(error_of("[acquisition]\nbackend = \"serial\"\nrate = 1000\n" + sensor),
-            "test.conf:3:8: acquisition.rate: 1000 Hz; the firmware samples at 4..500 Hz");
+            "test.conf:3:8: acquisition.rate: 1000 Hz; the firmware samples at 1000/k Hz from 4 to 500 (4, 5, 8, 10, "
+            "20, 25, 40, 50, 100, 125, 200, 250, 500)");
+  EXPECT_NE(error_of("[acquisition]\nbackend = \"serial\"\nrate = 300\n" + sensor).find("1000/k Hz"), std::string::npos);
+  EXPECT_EQ(error_of("[acquisition]\nbackend = \"serial\"\nrate = 500\n[acquisition.serial]\nbaud = 460800\n" + sensor),
+            "test.conf:3:8: acquisition.rate: 500 Hz is more than 460800 baud carries (at most 253 Hz)");
   EXPECT_NE(error_of(head + sensor + "gyro_range_dps = 500\n").find("sensor[0].gyro_range_dps: the firmware configures"),
             std::string::npos);
   EXPECT_NE(error_of(head + "[[sensor]]\nbus = 4\n").find("sensor[0].bus: 4, but the firmware reads 4 buses (buses 0..3)"),

@@ -25,6 +25,9 @@ void clock_init() {
   }
   mmio(sc::kPll0con) = 0;  // disable
   pll0_feed();
+  // TIMER0 and UART0 at CCLK (PCLKSEL0 fields 01), not CCLK/4. Before PLL0
+  // runs again: erratum PCLKSELx.1 says a later write may not take.
+  mmio(sc::kPclksel0) = (mmio(sc::kPclksel0) & ~((3U << 2) | (3U << 6))) | (1U << 2) | (1U << 6);
   mmio(sc::kScs) = sc::kScsOscEn;  // main oscillator, 1..20 MHz range
   while (!(mmio(sc::kScs) & sc::kScsOscStat)) {
   }
@@ -42,8 +45,6 @@ void clock_init() {
   while ((mmio(sc::kPll0stat) & (sc::kPll0StatEnabled | sc::kPll0StatConnected)) !=
          (sc::kPll0StatEnabled | sc::kPll0StatConnected)) {
   }
-  // TIMER0 and UART0 at CCLK (PCLKSEL0 fields 01), not CCLK/4.
-  mmio(sc::kPclksel0) = (mmio(sc::kPclksel0) & ~((3U << 2) | (3U << 6))) | (1U << 2) | (1U << 6);
 }
 
 CycleClock::CycleClock() {

@@ -31,7 +31,8 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
     r.mag_valid = mags_[i].valid;
     for (std::size_t a = 0; a < 3; ++a) {
       // Rounded to 0.1 uT, no std::lround: the M3 build has no libm in the loop.
-      const double units = mags_[i].field[a] / uart::kMagTeslaPerUnit;
+      double units = mags_[i].field[a] / uart::kMagTeslaPerUnit;
+      units = units < -32767 ? -32767 : units > 32767 ? 32767 : units;  // a corrupted read must not overflow
       r.mag[a] = static_cast<std::int16_t>(units < 0 ? units - 0.5 : units + 0.5);
     }
   }
@@ -57,8 +58,9 @@ void FirmwareLoop::answer(const uart::Command& c, Action& action) {
   uart::Ack a{c.seq, c.op, uart::AckStatus::ok};
   switch (c.op) {
     case uart::Op::rate:
-      // The MPU's divider gives 1000/k Hz; the frames need at most ~25 kB/s at 200 Hz.
-      if (c.rate_hz < 4 || c.rate_hz > 500) {
+      // The MPU's divider gives 1000/k Hz: a rate between those would send
+      // repeated samples as new ones. The frames need ~25 kB/s at 200 Hz.
+      if (c.rate_hz < 4 || c.rate_hz > 500 || 1000 % c.rate_hz != 0) {
         a.status = uart::AckStatus::bad_value;
       } else if (c.rate_hz != rate_hz_) {
         rate_hz_ = c.rate_hz;
