@@ -126,7 +126,10 @@ TEST(Daemon, I2cDevBackendOnFourStubAdaptersServesTheirRegisters) {
     test::TempDir dir;
     std::string conf = "[acquisition]\nbackend = \"i2cdev\"\nrate = 50\n[acquisition.i2cdev]\nbuses = [";
     for (std::size_t b = 0; b < devs.size(); ++b) conf += (b ? ", \"" : "\"") + devs[b] + "\"";
-    conf += "]\n" + sensor_tables(4);
+    // The feeder's toggle runs at 500 Hz and the daemon reads at 50: in phase,
+    // every read sees the same parity, and the health model would take the
+    // identical triads for a stuck sensor. Not what this test is about.
+    conf += "]\n[fusion]\nstuck_samples = 0\n" + sensor_tables(4);
     test::write_file(dir.path("imufused.conf"), conf);
     test::DaemonProcess daemon(guest_binary("imufused"), {"--config", dir.path("imufused.conf")},
                                dir.dir().string());
