@@ -64,6 +64,13 @@ class In {
   bool ok_ = true;
 };
 
+// What every payload starts with.
+void header(Out& w, Kind kind, std::uint16_t seq) {
+  w.u8(kind);
+  w.u8(kVersion);
+  w.u16(seq);
+}
+
 // Payload, CRC, COBS, delimiter: the frame as the UART sends it.
 std::size_t finish(std::span<std::uint8_t> payload, std::size_t n, std::span<std::uint8_t> out) {
   if (n + 2 > payload.size()) return 0;  // no room for the CRC: a bug in the caller's buffer size
@@ -128,9 +135,7 @@ std::size_t encode(const SampleFrame& f, std::span<std::uint8_t> out) {
   std::array<std::uint8_t, kMaxFrame> p{};
   Out w(p);
   const std::uint8_t n = f.n <= kMaxSensors ? f.n : static_cast<std::uint8_t>(kMaxSensors);
-  w.u8(kSamples);
-  w.u8(kVersion);
-  w.u16(f.seq);
+  header(w, kSamples, f.seq);
   w.u32(f.t_us);
   w.u8(n);
   w.u8(f.has_fused ? 1 : 0);
@@ -151,9 +156,7 @@ std::size_t encode(const SampleFrame& f, std::span<std::uint8_t> out) {
 std::size_t encode(const Command& c, std::span<std::uint8_t> out) {
   std::array<std::uint8_t, 16> p{};
   Out w(p);
-  w.u8(kCommand);
-  w.u8(kVersion);
-  w.u16(c.seq);
+  header(w, kCommand, c.seq);
   w.u8(static_cast<std::uint8_t>(c.op));
   switch (c.op) {
     case Op::rate: w.u16(c.rate_hz); break;
@@ -170,9 +173,7 @@ std::size_t encode(const Command& c, std::span<std::uint8_t> out) {
 std::size_t encode(const Ack& a, std::span<std::uint8_t> out) {
   std::array<std::uint8_t, 8> p{};
   Out w(p);
-  w.u8(kAck);
-  w.u8(kVersion);
-  w.u16(a.seq);
+  header(w, kAck, a.seq);
   w.u8(static_cast<std::uint8_t>(a.op));
   w.u8(static_cast<std::uint8_t>(a.status));
   return finish(p, w.size(), out);
