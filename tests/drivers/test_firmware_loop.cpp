@@ -108,7 +108,7 @@ TEST(FirmwareLoop, CommandsAreAnsweredAndARateChangeIsAskedFor) {
   rig.link.send({1, uart::Op::ping, 0, 0, 0, 0});
   rig.link.send({2, uart::Op::rate, 1000, 0, 0, 0});   // above what the link carries
   rig.link.send({3, uart::Op::mode, 0, 0, 0, uart::kModeFused});  // not in this build
-  rig.link.send({4, uart::Op::bandwidth, 0, 20.0f, 5.0f, 0});
+  rig.link.send({4, uart::Op::bandwidth, 0, 20.0f, 5.0f, 0});  // the on-chip fusion's: not in this build
   rig.link.send({5, uart::Op::rate, 100, 0, 0, 0});
   EXPECT_EQ(rig.loop.poll(), FirmwareLoop::Action::rate_changed);
   EXPECT_EQ(rig.loop.rate_hz(), 100U);
@@ -118,7 +118,7 @@ TEST(FirmwareLoop, CommandsAreAnsweredAndARateChangeIsAskedFor) {
   rig.read_back(r, frames, acks);
   ASSERT_EQ(acks.size(), 5U);
   const uart::AckStatus want[] = {uart::AckStatus::ok, uart::AckStatus::bad_value, uart::AckStatus::bad_value,
-                                  uart::AckStatus::ok, uart::AckStatus::ok};
+                                  uart::AckStatus::bad_value, uart::AckStatus::ok};
   for (std::size_t k = 0; k < acks.size(); ++k) {
     EXPECT_EQ(acks[k].seq, k + 1);
     EXPECT_EQ(acks[k].status, want[k]) << k;

@@ -68,13 +68,9 @@ void FirmwareLoop::answer(const uart::Command& c, Action& action) {
       }
       break;
     case uart::Op::bandwidth:
-      if (!(c.gyro_bandwidth_hz > 0) || !(c.accel_bandwidth_hz > 0) || c.gyro_bandwidth_hz >= rate_hz_ / 2.0f ||
-          c.accel_bandwidth_hz >= rate_hz_ / 2.0f) {
-        a.status = uart::AckStatus::bad_value;
-      } else {
-        gyro_bw_hz_ = c.gyro_bandwidth_hz;
-        accel_bw_hz_ = c.accel_bandwidth_hz;
-      }
+      // The filter bandwidths are the on-chip fusion's, which is not in this
+      // build yet: refused rather than acknowledged and ignored.
+      a.status = uart::AckStatus::bad_value;
       break;
     case uart::Op::mode:
       // On-chip fusion is not in this build yet: raw only.

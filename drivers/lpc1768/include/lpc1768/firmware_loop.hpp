@@ -54,7 +54,6 @@ class FirmwareLoop {
   ByteLink& link_;
   std::uint32_t rate_hz_;
   std::uint8_t mode_ = imufuse::drivers::uart::kModeRaw;
-  float gyro_bw_hz_ = 10, accel_bw_hz_ = 10;  // for the on-chip fusion
   std::optional<imufuse::drivers::SensorArray> array_;
   std::array<imufuse::drivers::MpuSample, kSensors> samples_{};
   std::array<imufuse::drivers::MagSample, kSensors> mags_{};
