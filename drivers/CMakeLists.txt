@@ -20,6 +20,8 @@ if(IMUFUSE_PORTABLE_ONLY OR CMAKE_CROSSCOMPILING)
 endif()
 imufuse_warnings(imufuse_drivers_core)
 if(IMUFUSE_PORTABLE_ONLY)
+  # fusion/CMakeLists.txt holds the capacity the two cores share.
+  target_compile_definitions(imufuse_drivers_core PUBLIC IMUFUSE_MAX_SENSORS=${IMUFUSE_MAX_SENSORS})
   return()
 endif()
 set_target_properties(imufuse_drivers_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

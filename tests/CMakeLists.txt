@@ -32,15 +32,23 @@ if(IMUFUSE_INTEGRATION_TESTS)
   gtest_discover_tests(imufuse_integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
 endif()
 
+# The firmware's portable parts (its loop, the on-chip fusion) built for the
+# host: for the driver tests, the simulated firmware behind a pty and the
+# host side of the M3 vectors.
+add_library(imufuse_firmware_host STATIC ${PROJECT_SOURCE_DIR}/drivers/lpc1768/src/firmware_loop.cpp
+                                         ${PROJECT_SOURCE_DIR}/drivers/lpc1768/src/onchip_fusion.cpp)
+target_include_directories(imufuse_firmware_host PUBLIC ${PROJECT_SOURCE_DIR}/drivers/lpc1768/include)
+target_link_libraries(imufuse_firmware_host PUBLIC imufuse_drivers_core imufuse_fusion_core)
+imufuse_warnings(imufuse_firmware_host)
+
 add_subdirectory(drivers)
 add_subdirectory(vm)
 
 # The portable cores on a Cortex-M3 under QEMU against this host build of the
 # same vectors (tests/m3/run-m3-vectors.sh; label m3).
 # The firmware's loop on the host behind a pty, for the serial backend's tests.
-add_executable(imufuse_firmware_sim serial/firmware_sim.cpp ${PROJECT_SOURCE_DIR}/drivers/lpc1768/src/firmware_loop.cpp)
-target_include_directories(imufuse_firmware_sim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/lpc1768/include)
-target_link_libraries(imufuse_firmware_sim PRIVATE imufuse_drivers)
+add_executable(imufuse_firmware_sim serial/firmware_sim.cpp)
+target_link_libraries(imufuse_firmware_sim PRIVATE imufuse_firmware_host imufuse_drivers)
 imufuse_warnings(imufuse_firmware_sim)
 if(TARGET imufuse_integration_tests)
   add_dependencies(imufuse_integration_tests imufuse_firmware_sim)
@@ -48,7 +56,7 @@ if(TARGET imufuse_integration_tests)
 endif()
 
 add_executable(m3_vectors_host m3/vectors.cpp m3/host_main.cpp)
-target_link_libraries(m3_vectors_host PRIVATE imufuse_fusion_core imufuse_drivers_core)
+target_link_libraries(m3_vectors_host PRIVATE imufuse_firmware_host)
 imufuse_warnings(m3_vectors_host)
 add_test(NAME m3.vectors COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/m3/run-m3-vectors.sh
          $<TARGET_FILE:m3_vectors_host> ${CMAKE_CURRENT_BINARY_DIR}/m3-build)

@@ -5,11 +5,19 @@
 # the portable cores of the tree above it, unchanged.
 cmake_minimum_required(VERSION 3.25)
 project(imufuse_lpc1768 LANGUAGES C CXX ASM)
+# The cores as the chip wants them: the fusion in float (no FPU: a fused
+# sample costs 0.66 of soft double's instructions, README) and sized for its
+# four sensors, which halves the fusion's RAM.
+set(IMUFUSE_FUSION_FLOAT ON CACHE BOOL "Build the fusion core in float (no FPU on the target)")
+set(IMUFUSE_MAX_SENSORS 4 CACHE STRING "Sensors the portable cores are built for (at most 8)")
+# Link-time optimisation: 1.9 KB less flash.
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ON CACHE BOOL "Link-time optimisation")
 include(cmake/portable-cores.cmake)
 
-add_executable(imufuse-lpc1768.elf src/startup.cpp src/clock.cpp src/uart0.cpp src/firmware_loop.cpp src/main.cpp)
+add_executable(imufuse-lpc1768.elf src/startup.cpp src/clock.cpp src/uart0.cpp src/firmware_loop.cpp src/onchip_fusion.cpp
+                                  src/main.cpp)
 target_include_directories(imufuse-lpc1768.elf PRIVATE include)
-target_link_libraries(imufuse-lpc1768.elf PRIVATE imufuse_drivers_core)
+target_link_libraries(imufuse-lpc1768.elf PRIVATE imufuse_drivers_core imufuse_fusion_core)
 target_link_options(imufuse-lpc1768.elf PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/lpc1768.ld -nostartfiles
                     --specs=nano.specs --specs=nosys.specs -Wl,-Map=imufuse-lpc1768.map)
 imufuse_warnings(imufuse-lpc1768.elf)

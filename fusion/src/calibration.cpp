@@ -12,15 +12,15 @@ Mat3 mat3_multiply(const Mat3& a, const Mat3& b) {
   return c;
 }
 
-bool mat3_is_rotation(const Mat3& m, double tol) {
+bool mat3_is_rotation(const Mat3& m, Real tol) {
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) {
-      double dot = m[i * 3] * m[j * 3] + m[i * 3 + 1] * m[j * 3 + 1] + m[i * 3 + 2] * m[j * 3 + 2];
-      if (std::abs(dot - (i == j ? 1.0 : 0.0)) > tol) return false;
+      Real dot = m[i * 3] * m[j * 3] + m[i * 3 + 1] * m[j * 3 + 1] + m[i * 3 + 2] * m[j * 3 + 2];
+      if (std::abs(dot - (i == j ? Real(1) : Real(0))) > tol) return false;
     }
-  double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
+  Real det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
                m[2] * (m[3] * m[7] - m[4] * m[6]);
-  return std::abs(det - 1.0) <= tol;
+  return std::abs(det - 1) <= tol;
 }
 
 }  // namespace imufuse::fusion

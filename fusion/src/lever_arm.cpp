@@ -9,10 +9,10 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 
-bool LeverArmCompensator::configure(double fs, double cutoff_hz) {
+bool LeverArmCompensator::configure(Real fs, Real cutoff_hz) {
   if (!(fs > 0) || !(cutoff_hz > 0) || cutoff_hz >= fs / 2) return false;
   fs_ = fs;
-  alpha_ = -std::expm1(-2 * std::numbers::pi * cutoff_hz / fs);
+  alpha_ = -std::expm1(-2 * std::numbers::pi_v<Real> * cutoff_hz / fs);
   reset();
   return true;
 }
@@ -26,7 +26,7 @@ void LeverArmCompensator::reset() {
 void LeverArmCompensator::update_rate(const Vec3& omega) {
   if (have_previous_) {
     for (int k = 0; k < 3; ++k) {
-      double raw = (omega[k] - omega_[k]) * fs_;
+      Real raw = (omega[k] - omega_[k]) * fs_;
       omega_dot_[k] += alpha_ * (raw - omega_dot_[k]);
     }
   }

@@ -1,32 +1,28 @@
 #include "imufuse/fusion/measurement_fusion.hpp"
 
-#include <Eigen/Cholesky>
-#include <Eigen/Core>
 #include <cmath>
 
+#include "cholesky.hpp"
+
 namespace imufuse::fusion {
-namespace {
 
-// Fixed capacity so Eigen keeps everything on the stack.
-using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxSensors, kMaxSensors>;
-using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSensors, 1>;
-
-}  // namespace
-
-bool ChannelFusion::set_covariance(int n, const double* r, bool full) {
+bool ChannelFusion::set_covariance(int n, const Real* r, bool full) {
   if (n < 1 || n > kMaxSensors) return false;
   for (int i = 0; i < n; ++i)
     if (!(r[i * n + i] > 0) || !std::isfinite(r[i * n + i])) return false;
   if (full) {
-    SmallMatrix m(n, n);
+    // Symmetric to 1e-12 in the Frobenius norm, then positive definite.
+    Real asym = 0, norm = 0;
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) {
-        m(i, j) = r[i * n + j];
-        if (!std::isfinite(m(i, j))) return false;
+        if (!std::isfinite(r[i * n + j])) return false;
+        const Real d = r[i * n + j] - r[j * n + i];
+        asym += d * d;
+        norm += r[i * n + j] * r[i * n + j];
       }
-    if (!m.isApprox(m.transpose(), 1e-12)) return false;
-    Eigen::LLT<SmallMatrix> llt(m);
-    if (llt.info() != Eigen::Success) return false;
+    if (!(asym <= Real(1e-24) * norm)) return false;
+    Real l[kMaxSensors * kMaxSensors];
+    if (!detail::cholesky_factor(r, n, n, l)) return false;
   }
   n_ = n;
   full_ = full;
@@ -52,40 +48,41 @@ bool ChannelFusion::recompute(std::uint32_t mask) {
     if ((mask >> i) & 1u) idx[k++] = i;
 
   if (weighting_ == Weighting::Equal) {
-    double sum = 0;
+    Real sum = 0;
     for (int a = 0; a < k; ++a)
       for (int b = 0; b < k; ++b) sum += r_[idx[a] * kMaxSensors + idx[b]];
-    r_t_ = sum / (static_cast<double>(k) * k);
-    for (int a = 0; a < k; ++a) w_[idx[a]] = 1.0 / k;
+    r_t_ = sum / (static_cast<Real>(k) * k);
+    for (int a = 0; a < k; ++a) w_[idx[a]] = Real(1) / static_cast<Real>(k);
   } else if (!full_) {
-    double info = 0;
-    for (int a = 0; a < k; ++a) info += 1.0 / r_[idx[a] * kMaxSensors + idx[a]];
-    r_t_ = 1.0 / info;
+    Real info = 0;
+    for (int a = 0; a < k; ++a) info += Real(1) / r_[idx[a] * kMaxSensors + idx[a]];
+    r_t_ = Real(1) / info;
     for (int a = 0; a < k; ++a) w_[idx[a]] = r_t_ / r_[idx[a] * kMaxSensors + idx[a]];
   } else {
-    // Solve r_S x = 1 by LDLT: the weights are r_T x, with no explicit inverse.
-    SmallMatrix rs(k, k);
+    // Solve r_S x = 1 by Cholesky: the weights are r_T x, with no explicit inverse.
+    Real rs[kMaxSensors * kMaxSensors], l[kMaxSensors * kMaxSensors], x[kMaxSensors];
     for (int a = 0; a < k; ++a)
-      for (int b = 0; b < k; ++b) rs(a, b) = r_[idx[a] * kMaxSensors + idx[b]];
-    Eigen::LDLT<SmallMatrix> ldlt(rs);
-    SmallVector x = ldlt.solve(SmallVector::Ones(k));
-    const double info = x.sum();
-    if (ldlt.info() != Eigen::Success || !(info > 0)) return false;
-    r_t_ = 1.0 / info;
-    for (int a = 0; a < k; ++a) w_[idx[a]] = r_t_ * x(a);
+      for (int b = 0; b < k; ++b) rs[a * kMaxSensors + b] = r_[idx[a] * kMaxSensors + idx[b]];
+    if (!detail::cholesky_factor(rs, k, kMaxSensors, l)) return false;
+    detail::cholesky_solve_ones(l, k, x);
+    Real info = 0;
+    for (int a = 0; a < k; ++a) info += x[a];
+    if (!(info > 0)) return false;
+    r_t_ = Real(1) / info;
+    for (int a = 0; a < k; ++a) w_[idx[a]] = r_t_ * x[a];
   }
   cached_mask_ = mask;
   return true;
 }
 
-bool ChannelFusion::fuse(const double* z, std::uint32_t mask, double& z_t, double& r_t) {
+bool ChannelFusion::fuse(const Real* z, std::uint32_t mask, Real& z_t, Real& r_t) {
   mask &= (n_ >= 32) ? ~0u : ((1u << n_) - 1u);
   if (mask == 0) return false;
   if (mask != cached_mask_ && !recompute(mask)) {
     cached_mask_ = 0;
     return false;
   }
-  double acc = 0;
+  Real acc = 0;
   for (int i = 0; i < n_; ++i)
     if ((mask >> i) & 1u) acc += w_[i] * z[i];
   z_t = acc;

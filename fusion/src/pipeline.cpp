@@ -24,18 +24,18 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
   if (!(config.rate_hz > 0) || !std::isfinite(config.rate_hz)) return PipelineError::Rate;
   if (SensorHealthModel::config_error(config.gate)) return PipelineError::Health;
   const int n = config.n_sensors;
-  const double fs = config.rate_hz;
+  const Real fs = config.rate_hz;
 
   std::array<ChannelFusion, kChannels> fusion{};
   SensorVariances variance{};
   for (int c = 0; c < kChannels; ++c) {
-    double r[kMaxSensors * kMaxSensors] = {};
+    Real r[kMaxSensors * kMaxSensors] = {};
     bool full = config.full_covariance[c];
     for (int i = 0; i < n; ++i) {
       if (full) {
         for (int j = 0; j < n; ++j) r[i * n + j] = config.covariance[c][i * n + j] * fs;
       } else {
-        const double nd = config.noise_density[i][c];
+        const Real nd = config.noise_density[i][c];
         if (!(nd > 0) || !std::isfinite(nd)) return PipelineError::NoiseDensity;
         r[i * n + i] = nd * nd * fs;
       }
@@ -78,8 +78,8 @@ void Pipeline::push_noise(std::uint8_t channels) {
   const int n = config_.n_sensors;
   for (int c = 0; c < kChannels; ++c) {
     if (!((channels >> c) & 1u) || config_.full_covariance[c]) continue;
-    double r[kMaxSensors * kMaxSensors] = {};
-    const double* v = health_.variances(c);
+    Real r[kMaxSensors * kMaxSensors] = {};
+    const Real* v = health_.variances(c);
     for (int i = 0; i < n; ++i) r[i * n + i] = v[i];
     fusion_[c].set_covariance(n, r, false);
   }
@@ -100,7 +100,7 @@ FilterTuning Pipeline::tuning(SensorType type) const {
 }
 
 void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
-  double z_t = 0, r_t = 0;
+  Real z_t = 0, r_t = 0;
   if (!fusion_[c].fuse(health_.corrected(c), mask, z_t, r_t)) {
     out.channel(c) = filters_[c].state();
     out.used_per_channel[c] = 0;
@@ -117,7 +117,7 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
   const int n = config_.n_sensors;
   calibrated_.t_ns = in.t_ns;
   calibrated_.n_sensors = n;
-  double temp_sum = 0;
+  Real temp_sum = 0;
   int temp_count = 0;
   for (int i = 0; i < n; ++i) {
     const SensorSample& s = in.sensor[i];

@@ -9,22 +9,22 @@ namespace {
 
 // The detector's time scales, in samples: detection is specified in samples
 // (SPEC §8), so these do not follow the rate.
-constexpr double kAlpha = 1.0 / 8;                // mu, the filtered residual
-constexpr double kMuVarianceWhite = kAlpha / (2 - kAlpha);  // var(mu) / var(e) for white e
-constexpr double kFastBeta = 1.0 / 8;             // v_fast, successive differences
-constexpr double kFastClip = 16;                  // one term at most 16 v_fast: a 4 sigma difference
-constexpr double kMuBeta = 1.0 / 1024;            // v_mu, the spread of mu itself
-constexpr double power(double x, int n) { return n == 0 ? 1.0 : x * power(x, n - 1); }
+constexpr Real kAlpha = 1.0 / 8;                  // mu, the filtered residual
+constexpr Real kMuVarianceWhite = kAlpha / (2 - kAlpha);    // var(mu) / var(e) for white e
+constexpr Real kFastBeta = 1.0 / 8;               // v_fast, successive differences
+constexpr Real kFastClip = 16;                    // one term at most 16 v_fast: a 4 sigma difference
+constexpr Real kMuBeta = 1.0 / 1024;              // v_mu, the spread of mu itself
+constexpr Real power(Real x, int n) { return n == 0 ? Real(1) : x * power(x, n - 1); }
 // E[(mu_k - mu_k-L)^2] = 2 var(mu) (1 - (1-a)^L) for white e.
-constexpr double kLagScale = 0.5 / (1 - power(1 - kAlpha, SensorHealthModel::kMuLag));
+constexpr Real kLagScale = Real(0.5) / (1 - power(1 - kAlpha, SensorHealthModel::kMuLag));
 constexpr std::uint32_t kWarmSamples = 32;        // offset learned this long before any check
 constexpr std::uint32_t kArmChecks = 400;         // residual checks before alarms count (v_mu learns)
-constexpr double kPushFraction = 0.1;             // r_hat this far from r in use: push it
+constexpr Real kPushFraction = 0.1;               // r_hat this far from r in use: push it
 // r_hat >= r_config: comparisons between sensors cannot see their common-mode
 // (correlated) noise, so below the configured value they would be trusted
 // for less than they are; above it, they tell a sensor that got noisier.
-constexpr double kFloorFraction = 1.0;
-constexpr double kMotionNegligible = 1e-3;        // motion term below this share of the variance: skip it
+constexpr Real kFloorFraction = 1.0;
+constexpr Real kMotionNegligible = 1e-3;          // motion term below this share of the variance: skip it
 constexpr std::uint32_t kSaturate = 1u << 30;
 
 constexpr std::uint32_t bit(int i) { return 1u << i; }
@@ -46,8 +46,8 @@ int severity(HealthState s) {
   return 0;
 }
 
-bool finite_non_negative(double v) { return std::isfinite(v) && v >= 0; }
-bool finite_positive(double v) { return std::isfinite(v) && v > 0; }
+bool finite_non_negative(Real v) { return std::isfinite(v) && v >= 0; }
+bool finite_positive(Real v) { return std::isfinite(v) && v > 0; }
 
 }  // namespace
 
@@ -100,7 +100,7 @@ const char* SensorHealthModel::config_error(const SensorHealthConfig& c) {
   return nullptr;
 }
 
-void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensors, double fs,
+void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensors, Real fs,
                                   const SensorVariances& r, const std::array<bool, kChannels>& full) {
   config_ = config;
   n_ = n_sensors;
@@ -109,9 +109,9 @@ void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensor
   full_ = full;
   alarm2_ = config.inconsistency_sigma * config.inconsistency_sigma;
   clear2_ = alarm2_ / 4;
-  offset_alpha_ = std::min(1.0, 1.0 / (config.offset_tau_s * fs));
-  mean_samples_ = static_cast<std::uint32_t>(std::min(1.0 / offset_alpha_, static_cast<double>(kSaturate)));
-  adapt_alpha_ = std::min(1.0, 1.0 / (config.adaptive_tau_s * fs));
+  offset_alpha_ = std::min(Real(1), Real(1) / (config.offset_tau_s * fs));
+  mean_samples_ = static_cast<std::uint32_t>(std::min(Real(1) / offset_alpha_, static_cast<Real>(kSaturate)));
+  adapt_alpha_ = std::min(Real(1), Real(1) / (config.adaptive_tau_s * fs));
   checking_ = config.inconsistency_sigma > 0 || config.outlier_sigma > 0 || config.adaptive_noise;
   reset();
 }
@@ -132,9 +132,9 @@ void SensorHealthModel::reset() {
   for (int c = 0; c < kChannels; ++c) {
     ++r_version_[c];
     for (int i = 0; i < kMaxSensors; ++i) {
-      const double r = i < n_ ? r_config_[i][c] : 1.0;
+      const Real r = i < n_ ? r_config_[i][c] : Real(1);
       r_use_[c][i] = r;
-      inv_r_[c][i] = 1.0 / r;
+      inv_r_[c][i] = Real(1) / r;
       health_[i].channel[c].noise_variance = r;
       health_[i].channel[c].noise_variance_in_use = r;
       track_[i][c].v_mu = kMuVarianceWhite;
@@ -146,7 +146,7 @@ void SensorHealthModel::readmit(int i) {
   if (i < 0 || i >= n_) return;
   for (int c = 0; c < kChannels; ++c) {
     ChannelHealth& h = health_[i].channel[c];
-    const double r_hat = h.noise_variance, r_use = h.noise_variance_in_use;
+    const Real r_hat = h.noise_variance, r_use = h.noise_variance_in_use;
     h = ChannelHealth{};
     h.noise_variance = r_hat;
     h.noise_variance_in_use = r_use;
@@ -175,8 +175,8 @@ SensorHealthModel::Screen SensorHealthModel::screen(int i, const SensorSample& s
         if (complete) last_[i][type] = v;
       }
     }
-    const double rail = type == 0 ? config_.gyro_full_scale : config_.accel_full_scale;
-    const double limit = rail * (1 - 2.0 / 32768);
+    const Real rail = type == 0 ? config_.gyro_full_scale : config_.accel_full_scale;
+    const Real limit = rail * (1 - Real(2) / 32768);
     if (complete && !stuck &&
         (rail <= 0 || (std::abs(v[0]) < limit && std::abs(v[1]) < limit && std::abs(v[2]) < limit))) {
       out.usable |= bits;  // the usual case
@@ -287,20 +287,20 @@ std::uint32_t SensorHealthModel::initial_trusted(int c, std::uint32_t present) c
 const SensorHealthModel::Cache& SensorHealthModel::refresh(int c, std::uint32_t trusted) {
   Cache& k = cache_[c];
   if (k.mask == trusted && k.version == r_version_[c]) return k;
-  const double* inv_r = inv_r_[c].data();
-  double info = 0;
+  const Real* inv_r = inv_r_[c].data();
+  Real info = 0;
   for (int j = 0; j < n_; ++j)
     if ((trusted >> j) & 1u) info += inv_r[j];
-  k.inv_info = info > 0 ? 1.0 / info : 0;
+  k.inv_info = info > 0 ? Real(1) / info : 0;
   for (int i = 0; i < n_; ++i) {
-    double var = k.inv_info;
+    Real var = k.inv_info;
     if ((trusted >> i) & 1u) {
-      const double rest = info - inv_r[i];
-      var = rest > 0 ? 1.0 / rest : 0;
+      const Real rest = info - inv_r[i];
+      var = rest > 0 ? Real(1) / rest : 0;
     }
     k.var_loo[i] = var;
     k.base[i] = r_use_[c][i] + var;
-    k.inv_sd[i] = 1.0 / std::sqrt(k.base[i]);
+    k.inv_sd[i] = Real(1) / std::sqrt(k.base[i]);
   }
   k.mask = trusted;
   k.version = r_version_[c];
@@ -309,23 +309,23 @@ const SensorHealthModel::Cache& SensorHealthModel::refresh(int c, std::uint32_t 
 
 // The residual test on one channel, the state changes it causes, and the set
 // to fuse. `trusted` is T before any sensor is dropped for an alarm.
-std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint32_t trusted, double motion2) {
-  double d[kMaxSensors], e[kMaxSensors], mu[kMaxSensors], v_fast[kMaxSensors], s2[kMaxSensors];
+std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint32_t trusted, Real motion2) {
+  Real d[kMaxSensors], e[kMaxSensors], mu[kMaxSensors], v_fast[kMaxSensors], s2[kMaxSensors];
   bool checked[kMaxSensors] = {}, alarm[kMaxSensors] = {}, outlier[kMaxSensors] = {};
-  const double* z = z_[c].data();
-  const double* inv_r = inv_r_[c].data();
-  const double outlier2 = config_.outlier_sigma * config_.outlier_sigma;
+  const Real* z = z_[c].data();
+  const Real* inv_r = inv_r_[c].data();
+  const Real outlier2 = config_.outlier_sigma * config_.outlier_sigma;
   const Cache* k = nullptr;
   std::uint32_t t_mask = trusted;
   for (;;) {
     k = &refresh(c, t_mask);
     if (!checking_) break;
-    double sum = 0;
+    Real sum = 0;
     for (int j = 0; j < n_; ++j)
       if ((t_mask >> j) & 1u) sum += z[j] * inv_r[j];
     const int trusted_count = count(t_mask);
     int worst = -1;
-    double worst_ratio = 0;
+    Real worst_ratio = 0;
     for (int i = 0; i < n_; ++i) {
       checked[i] = alarm[i] = outlier[i] = false;
       if (!((present >> i) & 1u)) continue;
@@ -333,25 +333,25 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       const bool in = (t_mask >> i) & 1u;
       if (trusted_count - (in ? 1 : 0) < 2 || t.learned < kWarmSamples) continue;
       checked[i] = true;
-      const double others = in ? (sum - z[i] * inv_r[i]) * k->var_loo[i] : sum * k->inv_info;
+      const Real others = in ? (sum - z[i] * inv_r[i]) * k->var_loo[i] : sum * k->inv_info;
       d[i] = z[i] - others;
-      const double inv_sd =
-          motion2 > kMotionNegligible * k->base[i] ? 1.0 / std::sqrt(k->base[i] + motion2) : k->inv_sd[i];
+      const Real inv_sd =
+          motion2 > kMotionNegligible * k->base[i] ? Real(1) / std::sqrt(k->base[i] + motion2) : k->inv_sd[i];
       e[i] = d[i] * inv_sd;
-      const double mu_old = health_[i].channel[c].residual_mean;
+      const Real mu_old = health_[i].channel[c].residual_mean;
       mu[i] = mu_old + kAlpha * (e[i] - mu_old);
       v_fast[i] = t.v_fast;
       if (t.have_prev) {
-        const double diff = e[i] - t.e_prev;
-        v_fast[i] += kFastBeta * (std::min(0.5 * diff * diff, kFastClip * t.v_fast) - t.v_fast);
+        const Real diff = e[i] - t.e_prev;
+        v_fast[i] += kFastBeta * (std::min(Real(0.5) * diff * diff, kFastClip * t.v_fast) - t.v_fast);
       }
       s2[i] = std::max(kMuVarianceWhite * v_fast[i], t.v_mu);
       const bool armed = t.checks >= kArmChecks;
       alarm[i] = armed && alarm2_ > 0 && mu[i] * mu[i] > alarm2_ * s2[i];
       outlier[i] = armed && outlier2 > 0 && e[i] * e[i] > outlier2;
       if (in && (alarm[i] || outlier[i])) {
-        const double ratio = std::max(alarm[i] ? mu[i] * mu[i] / (alarm2_ * s2[i]) : 0.0,
-                                      outlier[i] ? e[i] * e[i] / outlier2 : 0.0);
+        const Real ratio = std::max(alarm[i] ? mu[i] * mu[i] / (alarm2_ * s2[i]) : Real(0),
+                                      outlier[i] ? e[i] * e[i] / outlier2 : Real(0));
         if (ratio > worst_ratio) {
           worst_ratio = ratio;
           worst = i;
@@ -370,7 +370,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
     if (!((present >> i) & 1u)) continue;
     if (checked[i]) {
       const bool was_ok = h.state == HealthState::Ok;
-      const double m2 = mu[i] * mu[i];
+      const Real m2 = mu[i] * mu[i];
       const bool clear = !(m2 >= clear2_ * s2[i]) || alarm2_ == 0;
       h.residual_mean = mu[i];
       h.residual_variance = s2[i];
@@ -378,7 +378,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       t.e_prev = e[i];
       t.have_prev = true;
       if (t.checks < kSaturate) ++t.checks;
-      const double lagged = mu[i] - t.mu_history[t.mu_next];
+      const Real lagged = mu[i] - t.mu_history[t.mu_next];
       t.mu_history[t.mu_next] = static_cast<float>(mu[i]);
       t.mu_next = static_cast<std::uint8_t>((t.mu_next + 1) % SensorHealthModel::kMuLag);
       if (was_ok && !alarm[i] && clear && t.checks > static_cast<std::uint32_t>(SensorHealthModel::kMuLag))
@@ -416,11 +416,11 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       // Around the residual's own running mean, so that a step or a ramp
       // (a bias) does not pass for noise; for white d, E[(d - mean_prev)^2]
       // = (1 + c^2) var(d).
-      const double centred = d[i] - t.d_mean;
+      const Real centred = d[i] - t.d_mean;
       t.d_mean += kAlpha * centred;
       if (adapt && h.state == HealthState::Ok && ((t_mask >> i) & 1u) && !alarm[i] && !outlier[i] &&
           motion2 <= k->base[i]) {
-        const double sample = centred * centred * (1 / (1 + kMuVarianceWhite)) - k->var_loo[i];
+        const Real sample = centred * centred * (1 / (1 + kMuVarianceWhite)) - k->var_loo[i];
         h.noise_variance += adapt_alpha_ * (sample - h.noise_variance);
         h.noise_variance = std::max(h.noise_variance, kFloorFraction * r_config_[i][c]);
       }
@@ -470,14 +470,14 @@ bool SensorHealthModel::push_noise(int c) {
   if (!config_.adaptive_noise || full_[c]) return false;
   bool moved = false;
   for (int i = 0; i < n_; ++i) {
-    const double r_hat = health_[i].channel[c].noise_variance;
+    const Real r_hat = health_[i].channel[c].noise_variance;
     moved |= std::abs(r_hat - r_use_[c][i]) > kPushFraction * r_use_[c][i];
   }
   if (!moved) return false;
   for (int i = 0; i < n_; ++i) {
     ChannelHealth& h = health_[i].channel[c];
     r_use_[c][i] = h.noise_variance;
-    inv_r_[c][i] = 1.0 / h.noise_variance;
+    inv_r_[c][i] = Real(1) / h.noise_variance;
     h.noise_variance_in_use = h.noise_variance;
   }
   ++r_version_[c];
@@ -488,13 +488,13 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
                                          std::array<std::uint32_t, kChannels>& admit) {
   const int first = static_cast<int>(type) * kAxes;
   std::array<std::uint32_t, kAxes> present{}, trusted{};
-  double motion2 = 0;
+  Real motion2 = 0;
   bool moving = config_.scale_tolerance > 0 && checking_;
   for (int a = 0; a < kAxes; ++a) {
     const int c = first + a;
     for (int i = 0; i < n_; ++i) {
       if (condition_[i][c] == Condition::Present) present[a] |= bit(i);
-      const double raw = cal.sensor[i].channel(c);
+      const Real raw = cal.sensor[i].channel(c);
       z_[c][i] = raw - health_[i].channel[c].offset;
       fuse_z_[c][i] = track_[i][c].learned >= kWarmSamples ? z_[c][i] : raw;
     }
@@ -514,10 +514,10 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
     // The fused value of this sample against its slow mean: how far the
     // array moved, which scale and cross-axis errors turn into disagreement.
     const Cache& k = refresh(c, trusted[a]);
-    double sum = 0;
+    Real sum = 0;
     for (int j = 0; j < n_; ++j)
       if ((trusted[a] >> j) & 1u) sum += z_[c][j] * inv_r_[c][j];
-    const double dev = sum * k.inv_info - slow_mean_[c];
+    const Real dev = sum * k.inv_info - slow_mean_[c];
     motion2 += dev * dev;
   }
   if (moving) motion2 *= config_.scale_tolerance * config_.scale_tolerance;
@@ -535,22 +535,22 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
   return changed;
 }
 
-void SensorHealthModel::learn(int c, const std::array<double, kMaxSensors>& weights, std::uint32_t mask) {
+void SensorHealthModel::learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask) {
   const std::uint32_t learners = learners_[c];
   if (learners == 0) return;
-  double z_fused = 0;  // of the offset-corrected values, whether the fusion used them yet or not
+  Real z_fused = 0;    // of the offset-corrected values, whether the fusion used them yet or not
   for (int i = 0; i < n_; ++i)
     if ((mask >> i) & 1u) z_fused += weights[i] * z_[c][i];
   for (int i = 0; i < n_; ++i) {
     if (!((learners >> i) & 1u)) continue;
     Track& t = track_[i][c];
     // A running mean over the first samples, then the time constant.
-    const double a = t.learned < mean_samples_ ? 1.0 / (static_cast<double>(t.learned) + 1) : offset_alpha_;
+    const Real a = t.learned < mean_samples_ ? Real(1) / (static_cast<Real>(t.learned) + 1) : offset_alpha_;
     health_[i].channel[c].offset += a * (z_[c][i] - z_fused);
     if (t.learned < kSaturate) ++t.learned;
   }
   if (slow_count_[c] < kSaturate) ++slow_count_[c];
-  const double a = slow_count_[c] <= mean_samples_ ? 1.0 / slow_count_[c] : offset_alpha_;
+  const Real a = slow_count_[c] <= mean_samples_ ? Real(1) / static_cast<Real>(slow_count_[c]) : offset_alpha_;
   slow_mean_[c] += a * (z_fused - slow_mean_[c]);
 }
 

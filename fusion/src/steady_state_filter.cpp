@@ -5,35 +5,35 @@
 
 namespace imufuse::fusion {
 
-double bandwidth_to_process_noise(double bandwidth_hz, double r_t, double fs) {
-  const double w = 2 * std::numbers::pi * bandwidth_hz;
+Real bandwidth_to_process_noise(Real bandwidth_hz, Real r_t, Real fs) {
+  const Real w = 2 * std::numbers::pi_v<Real> * bandwidth_hz;
   return w * w * (r_t / fs);  // R_T = r_T * Ts
 }
 
-double process_noise_to_bandwidth(double q_continuous, double r_t, double fs) {
-  return std::sqrt(q_continuous / (r_t / fs)) / (2 * std::numbers::pi);
+Real process_noise_to_bandwidth(Real q_continuous, Real r_t, Real fs) {
+  return std::sqrt(q_continuous / (r_t / fs)) / (2 * std::numbers::pi_v<Real>);
 }
 
-double steady_state_gain(double q_continuous, double r_t, double fs, Discretization d) {
-  if (!(r_t > 0)) return 1.0;
-  const double ts = 1.0 / fs;
+Real steady_state_gain(Real q_continuous, Real r_t, Real fs, Discretization d) {
+  if (!(r_t > 0)) return 1;
+  const Real ts = 1 / fs;
   if (d == Discretization::Exact) {
-    const double q = q_continuous * ts;
-    const double p = 0.5 * (q + std::sqrt(q * q + 4 * q * r_t));
+    const Real q = q_continuous * ts;
+    const Real p = Real(0.5) * (q + std::sqrt(q * q + 4 * q * r_t));
     return p / (p + r_t);
   }
-  const double kc = std::sqrt(q_continuous / (r_t * ts));
+  const Real kc = std::sqrt(q_continuous / (r_t * ts));
   return -std::expm1(-kc * ts);  // 1 - exp(-Kc Ts) without cancellation
 }
 
-const char* bandwidth_error(double hz, double fs) {
+const char* bandwidth_error(Real hz, Real fs) {
   if (!std::isfinite(hz)) return "must be a finite number of Hz";
   if (!(hz >= kMinBandwidthHz)) return "must be at least 1e-6 Hz";
   if (!(hz < fs / 2)) return "must be below half the sample rate";
   return nullptr;
 }
 
-bool SteadyStateFilter::configure(FilterTuning tuning, Discretization d, double fs) {
+bool SteadyStateFilter::configure(FilterTuning tuning, Discretization d, Real fs) {
   if (!(fs > 0) || !std::isfinite(fs)) return false;
   if (tuning.by == FilterTuning::By::Bandwidth && bandwidth_error(tuning.value, fs)) return false;
   if (tuning.by == FilterTuning::By::ProcessNoise && (!(tuning.value > 0) || !std::isfinite(tuning.value)))
@@ -50,7 +50,7 @@ bool SteadyStateFilter::retune(FilterTuning tuning) {
   return configure(tuning, disc_, fs_);
 }
 
-void SteadyStateFilter::set_measurement_variance(double r_t) {
+void SteadyStateFilter::set_measurement_variance(Real r_t) {
   if (r_t == r_t_) return;
   r_t_ = r_t;
   recompute();
@@ -64,13 +64,13 @@ void SteadyStateFilter::recompute() {
   gain_ = steady_state_gain(process_noise(), r_t_, fs_, disc_);
 }
 
-double SteadyStateFilter::process_noise() const {
+Real SteadyStateFilter::process_noise() const {
   if (tuning_.by == FilterTuning::By::ProcessNoise) return tuning_.value;
   if (tuning_.by == FilterTuning::By::None || !(r_t_ > 0)) return 0;
   return bandwidth_to_process_noise(tuning_.value, r_t_, fs_);
 }
 
-double SteadyStateFilter::bandwidth_hz() const {
+Real SteadyStateFilter::bandwidth_hz() const {
   if (tuning_.by == FilterTuning::By::Bandwidth) return tuning_.value;
   if (tuning_.by == FilterTuning::By::None || !(r_t_ > 0)) return 0;
   return process_noise_to_bandwidth(tuning_.value, r_t_, fs_);

@@ -4,11 +4,9 @@
 #   imufuse_probe_tests   runs `imufuse probe` and decodes its VCD with sigrok-cli.
 file(GLOB IMUFUSE_DRIVER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(imufuse_driver_tests ${IMUFUSE_DRIVER_TESTS})
-target_link_libraries(imufuse_driver_tests PRIVATE imufuse_drivers GTest::gtest_main)
-# The firmware's FIO line port, against a fake register block, and its loop on
-# the simulator: host builds of the firmware's portable parts.
-target_include_directories(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/drivers/lpc1768/include)
-target_sources(imufuse_driver_tests PRIVATE ${PROJECT_SOURCE_DIR}/drivers/lpc1768/src/firmware_loop.cpp)
+# With the firmware's FIO line port, against a fake register block, and its
+# loop on the simulator: host builds of the firmware's portable parts.
+target_link_libraries(imufuse_driver_tests PRIVATE imufuse_drivers imufuse_firmware_host GTest::gtest_main)
 # test_driver_source.cpp: the daemon's hardware-backed acquisition source on
 # sim-wire. It comes from imufused_core when the daemon defines that target,
 # else its two source files are built in here with the config it needs. The

@@ -47,35 +47,42 @@ struct Rig {
       loop.tick(sims.now(), static_cast<std::uint32_t>(sims.now() / 1000));
     }
   }
-  // Everything sent so far, read back as the daemon will.
-  std::vector<uart::FrameReader::Got> read_back(uart::FrameReader& r, std::vector<uart::SampleFrame>& frames,
-                                                std::vector<uart::Ack>& acks) {
-    std::vector<uart::FrameReader::Got> got;
+  // Everything sent since the last call, read back as the daemon will, into
+  // frames and acks.
+  void read_back() {
     for (std::uint8_t b : link.sent) {
-      const auto g = r.push(b);
-      if (g == uart::FrameReader::Got::nothing) continue;
-      got.push_back(g);
-      if (g == uart::FrameReader::Got::samples) frames.push_back(r.samples());
-      if (g == uart::FrameReader::Got::ack) acks.push_back(r.ack());
+      const auto g = reader.push(b);
+      if (g == uart::FrameReader::Got::samples) frames.push_back(reader.samples());
+      if (g == uart::FrameReader::Got::ack) acks.push_back(reader.ack());
     }
     link.sent.clear();
-    return got;
+  }
+  // The acks so far are `want`, in order, answering commands 1, 2, ...
+  void expect_acks(std::initializer_list<uart::AckStatus> want) const {
+    ASSERT_EQ(acks.size(), want.size());
+    std::size_t k = 0;
+    for (uart::AckStatus w : want) {
+      EXPECT_EQ(acks[k].seq, k + 1);
+      EXPECT_EQ(acks[k].status, w) << "command " << k + 1;
+      ++k;
+    }
   }
   drv::sim::SimWireArray sims;
   MemoryLink link;
   FirmwareLoop loop;
+  uart::FrameReader reader;
+  std::vector<uart::SampleFrame> frames;
+  std::vector<uart::Ack> acks;
 };
 
 TEST(FirmwareLoop, EveryTickIsOneFrameWithEachSensorsRawSample) {
   Rig rig;
   ASSERT_EQ(rig.loop.array().running_mask(), 0b1111U);
   rig.ticks(10);
-  uart::FrameReader r;
-  std::vector<uart::SampleFrame> frames;
-  std::vector<uart::Ack> acks;
-  rig.read_back(r, frames, acks);
+  rig.read_back();
+  const auto& frames = rig.frames;
   ASSERT_EQ(frames.size(), 10U);
-  EXPECT_EQ(r.counters().crc + r.counters().cobs + r.counters().malformed, 0U);
+  EXPECT_EQ(rig.reader.counters().crc + rig.reader.counters().cobs + rig.reader.counters().malformed, 0U);
   int mags = 0;
   for (std::size_t k = 0; k < frames.size(); ++k) {
     EXPECT_EQ(frames[k].seq, k);
@@ -107,26 +114,76 @@ TEST(FirmwareLoop, CommandsAreAnsweredAndARateChangeIsAskedFor) {
   Rig rig;
   rig.link.send({1, uart::Op::ping, 0, 0, 0, 0});
   rig.link.send({2, uart::Op::rate, 1000, 0, 0, 0});   // above what the link carries
-  rig.link.send({3, uart::Op::mode, 0, 0, 0, uart::kModeFused});  // not in this build
-  rig.link.send({4, uart::Op::bandwidth, 0, 20.0f, 5.0f, 0});  // the on-chip fusion's: not in this build
+  rig.link.send({3, uart::Op::mode, 0, 0, 0, 4});                 // no such mode bit
+  rig.link.send({4, uart::Op::bandwidth, 0, 120.0f, 5.0f, 0});   // not below half of 200 Hz
   rig.link.send({5, uart::Op::rate, 100, 0, 0, 0});
   EXPECT_EQ(rig.loop.poll(), FirmwareLoop::Action::rate_changed);
   EXPECT_EQ(rig.loop.rate_hz(), 100U);
-  uart::FrameReader r;
-  std::vector<uart::SampleFrame> frames;
-  std::vector<uart::Ack> acks;
-  rig.read_back(r, frames, acks);
-  ASSERT_EQ(acks.size(), 5U);
-  const uart::AckStatus want[] = {uart::AckStatus::ok, uart::AckStatus::bad_value, uart::AckStatus::bad_value,
-                                  uart::AckStatus::bad_value, uart::AckStatus::ok};
-  for (std::size_t k = 0; k < acks.size(); ++k) {
-    EXPECT_EQ(acks[k].seq, k + 1);
-    EXPECT_EQ(acks[k].status, want[k]) << k;
-  }
+  rig.read_back();
+  using S = uart::AckStatus;
+  rig.expect_acks({S::ok, S::bad_value, S::bad_value, S::bad_value, S::ok});
   // The caller rebuilds the array at the new rate: SMPLRT_DIV 9 for 100 Hz.
   rig.loop.bring_up(rig.sims);
   EXPECT_EQ(rig.loop.array().driver(0).config().sample_rate_hz(), 100.0);
   EXPECT_EQ(rig.loop.array().running_mask(), 0b1111U);
+}
+
+TEST(FirmwareLoop, FusedModeSendsTheOnChipFusionWithOrWithoutTheSensors) {
+  Rig rig;
+  rig.link.send({1, uart::Op::bandwidth, 0, 20.0f, 5.0f, 0});
+  rig.link.send({2, uart::Op::mode, 0, 0, 0, uart::kModeRaw | uart::kModeFused});
+  EXPECT_EQ(rig.loop.poll(), FirmwareLoop::Action::none);
+  EXPECT_TRUE(rig.loop.fusion().configured());
+  EXPECT_EQ(rig.loop.fusion().gyro_bandwidth_hz(), 20.0f);
+  EXPECT_EQ(rig.loop.fusion().accel_bandwidth_hz(), 5.0f);
+  rig.ticks(200);
+  rig.read_back();
+  const auto& frames = rig.frames;
+  rig.expect_acks({uart::AckStatus::ok, uart::AckStatus::ok});
+  ASSERT_EQ(frames.size(), 200U);
+  for (const auto& f : frames) {
+    ASSERT_EQ(f.n, 4) << "raw and fused: the sensors still come";
+    ASSERT_TRUE(f.has_fused);
+    EXPECT_EQ(f.used, 0b1111U);
+  }
+  // The simulated parts sit still with 1 g on z: so does the fused output,
+  // once its 5 Hz filter has settled.
+  const auto& last = frames.back();
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(last.fused[a], 0.0f, 0.02f) << "gyro " << a;
+  EXPECT_NEAR(last.fused[3], 0.0f, 0.1f);
+  EXPECT_NEAR(last.fused[4], 0.0f, 0.1f);
+  EXPECT_NEAR(last.fused[5], 9.80665f, 0.1f);
+
+  // Fused only: no sensor records, a third of the bytes.
+  rig.link.send({3, uart::Op::mode, 0, 0, 0, uart::kModeFused});
+  rig.loop.poll();
+  rig.ticks(1);
+  const std::size_t both = uart::kHeaderBytes + 4 * uart::kSensorBytes + uart::kFusedBytes;
+  rig.read_back();
+  EXPECT_EQ(rig.acks.back().status, uart::AckStatus::ok);
+  EXPECT_EQ(frames.back().n, 0);
+  EXPECT_TRUE(frames.back().has_fused);
+  EXPECT_NEAR(frames.back().fused[5], 9.80665f, 0.1f) << "the filter kept its state across the mode change";
+  EXPECT_LT(uart::kHeaderBytes + uart::kFusedBytes, both / 3);
+}
+
+TEST(FirmwareLoop, InFusedModeTheRateAndTheBandwidthsMustFitEachOther) {
+  Rig rig;
+  rig.link.send({1, uart::Op::mode, 0, 0, 0, uart::kModeFused});  // 10 Hz filters at 200 Hz
+  rig.link.send({2, uart::Op::rate, 20, 0, 0, 0});                // 10 Hz is not below 20 / 2
+  rig.link.send({3, uart::Op::bandwidth, 0, 4.0f, 4.0f, 0});
+  rig.link.send({4, uart::Op::rate, 20, 0, 0, 0});                // now it fits
+  rig.link.send({5, uart::Op::mode, 0, 0, 0, 0});                 // nothing at all: refused
+  EXPECT_EQ(rig.loop.poll(), FirmwareLoop::Action::rate_changed);
+  EXPECT_EQ(rig.loop.rate_hz(), 20U);
+  EXPECT_EQ(rig.loop.mode(), uart::kModeFused);
+  rig.read_back();
+  using S = uart::AckStatus;
+  rig.expect_acks({S::ok, S::bad_value, S::ok, S::ok, S::bad_value});
+  // The caller rebuilds the array at the new rate; the fusion comes back at it.
+  rig.loop.bring_up(rig.sims);
+  EXPECT_TRUE(rig.loop.fusion().configured());
+  EXPECT_EQ(rig.loop.fusion().gyro_bandwidth_hz(), 4.0f);
 }
 
 TEST(FirmwareLoop, AFullLinkDropsWholeFramesAndCountsThem) {
@@ -137,12 +194,10 @@ TEST(FirmwareLoop, AFullLinkDropsWholeFramesAndCountsThem) {
   EXPECT_EQ(rig.loop.frames_sent(), 0U);
   rig.link.room = 1U << 20;
   rig.ticks(1);
-  uart::FrameReader r;
-  std::vector<uart::SampleFrame> frames;
-  std::vector<uart::Ack> acks;
-  rig.read_back(r, frames, acks);
+  rig.read_back();
+  const auto& frames = rig.frames;
   ASSERT_EQ(frames.size(), 1U) << "the ones that did not fit are not sent at all; the next is whole";
-  EXPECT_EQ(r.counters().too_long + r.counters().crc + r.counters().cobs, 0U);
+  EXPECT_EQ(rig.reader.counters().too_long + rig.reader.counters().crc + rig.reader.counters().cobs, 0U);
   EXPECT_EQ(frames[0].seq, 3) << "the seq counts the lost ones: the daemon sees the gap";
 }
 

@@ -122,6 +122,15 @@ TEST(UartFrame, SampleFramesRoundTripWithAndWithoutTheFusedOutput) {
   // What the link carries at 200 Hz (README): four sensors, raw and with the fused output.
   EXPECT_EQ(encoded(sample_frame(1, false)).size(), 102U);
   EXPECT_EQ(encoded(sample_frame(1, true)).size(), 127U);
+  // The fused mode alone: no sensor records.
+  SampleFrame fused_only = sample_frame(1, true);
+  fused_only.n = 0;
+  const Bytes wire = encoded(fused_only);
+  EXPECT_EQ(wire.size(), 39U);
+  FrameReader r;
+  ASSERT_EQ(feed(r, wire).back(), FrameReader::Got::samples);
+  EXPECT_EQ(r.samples().n, 0);
+  EXPECT_EQ(r.samples().fused, fused_only.fused);
 }
 
 TEST(UartFrame, CommandsAndAcksRoundTrip) {

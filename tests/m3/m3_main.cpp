@@ -1,5 +1,6 @@
 // The vectors on a Cortex-M3 (QEMU's lm3s6965evb): lines out and the exit
 // status through ARM semihosting, so QEMU's own exit status is the test's.
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 
@@ -55,6 +56,37 @@ void systick_start() {
 }
 
 }  // namespace
+
+// Every malloc goes through here (-Wl,--wrap=malloc): the firmware has no
+// heap, so the per-sample path must never call it. (snprintf's %e does, on
+// the C library's own allocator: that is why this image has a heap at all.)
+extern "C" {
+void* __real_malloc(std::size_t n);
+std::uint64_t g_mallocs = 0;
+void* __wrap_malloc(std::size_t n) {
+  ++g_mallocs;
+  return __real_malloc(n);
+}
+}
+std::uint64_t vectors_mallocs() { return g_mallocs; }
+
+// 8 KiB below the painting frame, far above anything the heap reaches.
+constexpr std::uint32_t kPaint = 0xA5C3A5C3U;
+constexpr std::size_t kPaintWords = 2048;
+std::uint32_t* g_paint_top = nullptr;
+
+__attribute__((noinline)) void vectors_stack_paint() {
+  std::uint32_t here = 0;
+  asm volatile("mov %0, sp" : "=r"(here));
+  g_paint_top = reinterpret_cast<std::uint32_t*>(here) - 16;  // clear of this frame
+  for (std::size_t k = 1; k <= kPaintWords; ++k) g_paint_top[-static_cast<std::ptrdiff_t>(k)] = kPaint;
+}
+
+std::uint64_t vectors_stack_used() {
+  std::size_t k = kPaintWords;
+  while (k > 0 && g_paint_top[-static_cast<std::ptrdiff_t>(k)] == kPaint) --k;
+  return 4U * k;  // bytes below the painting frame that were written
+}
 
 std::uint64_t vectors_elapsed() {
   return static_cast<std::uint64_t>(static_cast<double>(ticks()) * g_instructions_per_tick);

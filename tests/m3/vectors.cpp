@@ -9,7 +9,7 @@
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/uart_frame.hpp"
-#include "imufuse/fusion/pipeline.hpp"
+#include "lpc1768/onchip_fusion.hpp"
 
 namespace {
 
@@ -93,6 +93,15 @@ bool frame_vectors() {
   return got && r.samples().seq == 513 && r.samples().t_us == 4000000001U;
 }
 
+// The three steps of the firmware's tick, never inlined here, so that
+// everything they put on the stack is below the frame that painted it.
+__attribute__((noinline)) void step_read(drv::SensorArray& array, std::array<drv::MpuSample, 4>& s) { array.read(s); }
+__attribute__((noinline)) void step_fuse(lpc1768::OnchipFusion& fusion, const std::array<drv::MpuSample, 4>& s,
+                                         std::uint64_t t_ns, std::array<float, 6>& out, std::uint8_t& used) {
+  fusion.process(s, t_ns, out, used);
+}
+__attribute__((noinline)) void step_recover(drv::SensorArray& array, std::uint64_t t_ns) { array.recover(t_ns); }
+
 bool engine_and_fusion_vectors() {
   std::array<TinyMpu, 4> parts{TinyMpu(0), TinyMpu(1), TinyMpu(2), TinyMpu(3)};
   std::array<drv::RegisterBus*, 4> buses{&parts[0], &parts[1], &parts[2], &parts[3]};
@@ -107,50 +116,46 @@ bool engine_and_fusion_vectors() {
   array.bring_up(clock);
   print("running_mask", array.running_mask());
 
-  // The whole per-sample path: the engine's samples into the pipeline.
-  static fus::Pipeline pipeline;  // kilobytes: not for the stack
-  fus::PipelineConfig pc;
-  pc.n_sensors = 4;
-  pc.rate_hz = 200;
-  for (int i = 0; i < 4; ++i)
-    for (int c = 0; c < fus::kChannels; ++c) pc.noise_density[i][c] = c < 3 ? 1e-4 * (1 + i) : 2e-3 * (1 + i);
-  if (pipeline.configure(pc) != fus::PipelineError::None) return false;
+  // The whole per-sample path as the firmware runs it in fused mode: the
+  // engine's samples into the on-chip fusion (the core's pipeline with the
+  // firmware's config).
+  static lpc1768::OnchipFusion fusion;  // kilobytes: not for the stack
+  if (!fusion.configure(drv::MpuSettings{}, 10, 10)) return false;
   std::array<drv::MpuSample, 4> s{};
-  fus::FusedSample out{};
+  std::array<float, 6> out{};
+  std::uint8_t used = 0;
   std::uint64_t fuse_ticks = 0, read_ticks = 0;
+  const std::uint64_t mallocs = vectors_mallocs();
+  vectors_stack_paint();
   for (int k = 0; k < 400; ++k) {
     const std::uint64_t t0 = vectors_elapsed();
-    array.read(s);
+    step_read(array, s);
     const std::uint64_t t1 = vectors_elapsed();
-    fus::ArraySample in;
-    in.t_ns = static_cast<std::int64_t>(k) * 5000000;
-    in.n_sensors = 4;
-    for (std::size_t i = 0; i < 4; ++i) {
-      in.sensor[i].gyro = s[i].gyro;
-      in.sensor[i].accel = s[i].accel;
-      in.sensor[i].temp = s[i].temp_c;
-      in.sensor[i].temp_valid = true;
-      in.sensor[i].valid = s[i].valid ? fus::kAllChannels : 0;
-    }
-    pipeline.process(in, out);
+    step_fuse(fusion, s, static_cast<std::uint64_t>(k) * 5000000, out, used);
     const std::uint64_t t2 = vectors_elapsed();
     if (k >= 200) {  // after the filters and the health model have settled
       read_ticks += t1 - t0;
       fuse_ticks += t2 - t1;
     }
-    array.recover(clock.t += 5000000);
+    step_recover(array, clock.t += 5000000);
   }
+  const std::uint64_t stack = vectors_stack_used();
+  // No heap on the chip: the engine and the fusion, 400 samples, no malloc.
+  const bool no_heap = vectors_mallocs() == mallocs;
+  if (!no_heap) vectors_print("the per-sample path called malloc");
   if (fuse_ticks) {
     print("m3_instructions_per_fused_sample", static_cast<double>(fuse_ticks) / 200);
     print("m3_instructions_per_engine_read", static_cast<double>(read_ticks) / 200);
+    // Below the caller's frame: the engine read, the fusion and the recovery step.
+    print("m3_stack_bytes_per_sample_path", static_cast<double>(stack));
   }
   print("sample0_accel_z", s[0].accel[2]);
   print("sample3_gyro_x", s[3].gyro[0]);
   const char* names[] = {"fused_gyro_x", "fused_gyro_y", "fused_gyro_z", "fused_accel_x", "fused_accel_y", "fused_accel_z"};
-  for (int c = 0; c < fus::kChannels; ++c) print(names[c], out.channel(c));
-  print("fused_used", out.used);
+  for (int c = 0; c < fus::kChannels; ++c) print(names[c], out[c]);
+  print("fused_used", used);
   print("reset_counter_0", static_cast<double>(array.counters(0).reset));
-  return array.running_mask() == 0b1111U && out.valid == fus::kAllChannels;
+  return no_heap && array.running_mask() == 0b1111U && used == 0b1111U;
 }
 
 }  // namespace

@@ -11,5 +11,12 @@ void vectors_print(const char* line);
 // where there is none (the host). Lines whose name starts "m3_" are figures
 // of the M3 alone, not compared.
 std::uint64_t vectors_elapsed();
+// Calls to malloc so far (the M3 build wraps it; 0 on the host, whose unit
+// tests count allocations their own way).
+std::uint64_t vectors_mallocs();
+// Stack depth: paint() marks the free stack below the caller's frame,
+// used() is the most of it written since, in bytes (0 on the host).
+void vectors_stack_paint();
+std::uint64_t vectors_stack_used();
 // Runs every vector; false when one failed on its own terms.
 bool vectors_run();

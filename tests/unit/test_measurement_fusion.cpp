@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "imufuse/fusion/measurement_fusion.hpp"
 
@@ -40,6 +41,31 @@ TEST(MeasurementFusion, FullCovarianceWeightsSumToOne) {
     double zt, rt;
     ASSERT_TRUE(f.fuse(z, mask, zt, rt));
     EXPECT_NEAR(weight_sum(f), 1.0, 1e-12);
+  }
+}
+
+// The core solves r_S x = 1 by its own Cholesky (fusion/src/cholesky.hpp);
+// Eigen's LDLT here is the reference: w = x / (1' x) on every subset.
+TEST(MeasurementFusion, FullCovarianceWeightsAreTheGlsWeights) {
+  Eigen::MatrixXd a = Eigen::MatrixXd::Random(6, 6);
+  Eigen::MatrixXd r = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(6, 6);
+  Eigen::Matrix<double, 6, 6, Eigen::RowMajor> rm = r;
+  ChannelFusion f;
+  ASSERT_TRUE(f.set_covariance(6, rm.data(), true));
+  const double z[6] = {1, 2, 3, 4, 5, 6};
+  for (std::uint32_t mask = 1; mask < 64; ++mask) {
+    double zt, rt;
+    ASSERT_TRUE(f.fuse(z, mask, zt, rt));
+    std::vector<int> idx;
+    for (int i = 0; i < 6; ++i)
+      if (mask >> i & 1u) idx.push_back(i);
+    const int k = static_cast<int>(idx.size());
+    Eigen::MatrixXd rs(k, k);
+    for (int p = 0; p < k; ++p)
+      for (int q = 0; q < k; ++q) rs(p, q) = r(idx[p], idx[q]);
+    const Eigen::VectorXd x = rs.ldlt().solve(Eigen::VectorXd::Ones(k));
+    EXPECT_NEAR(rt, 1 / x.sum(), 1e-12 * rt) << mask;
+    for (int p = 0; p < k; ++p) EXPECT_NEAR(f.weights()[idx[p]], x(p) / x.sum(), 1e-10) << mask << " " << p;
   }
 }
 

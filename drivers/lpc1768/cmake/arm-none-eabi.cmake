@@ -16,8 +16,8 @@ set(CMAKE_CXX_FLAGS_INIT "${IMUFUSE_M3_FLAGS} -fno-threadsafe-statics")
 set(CMAKE_ASM_FLAGS_INIT "-mcpu=cortex-m3 -mthumb")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-mcpu=cortex-m3 -mthumb -Wl,--gc-sections")
 
-# Libraries and headers from the cross toolchain; Eigen's headers and its CMake
-# package (arch-independent, /usr/share/eigen3) from the host.
+# Libraries and headers from the cross toolchain (the portable cores need
+# nothing else).
 set(CMAKE_FIND_ROOT_PATH /usr/lib/arm-none-eabi)
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)

@@ -9,11 +9,13 @@ FirmwareLoop::FirmwareLoop(drv::ParallelBus& bus, ByteLink& link, std::uint32_t 
     : bus_(bus), link_(link), rate_hz_(rate_hz) {}
 
 void FirmwareLoop::build() {
-  drv::MpuSettings settings;
-  settings.sample_rate_hz = rate_hz_;
-  settings.magnetometer = true;  // an MPU-9150's AK8975; a 6050 simply has none
-  const auto specs = drv::one_sensor_per_bus(kSensors, drv::MpuModel::mpu9150, settings);
+  settings_ = drv::MpuSettings{};
+  settings_.sample_rate_hz = rate_hz_;
+  settings_.magnetometer = true;  // an MPU-9150's AK8975; a 6050 simply has none
+  const auto specs = drv::one_sensor_per_bus(kSensors, drv::MpuModel::mpu9150, settings_);
   array_.emplace(bus_, std::span(specs.data(), kSensors));
+  // The commands only allow a rate and bandwidths that fit each other.
+  if (mode_ & uart::kModeFused) fusion_.configure(settings_, gyro_bw_, accel_bw_);
 }
 
 void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
@@ -22,8 +24,12 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
   uart::SampleFrame f;
   f.seq = seq_++;
   f.t_us = t_us;
-  f.n = kSensors;
-  for (std::size_t i = 0; i < kSensors; ++i) {
+  f.n = mode_ & uart::kModeRaw ? kSensors : 0;
+  if (mode_ & uart::kModeFused) {
+    fusion_.process(samples_, now_ns, f.fused, f.used);
+    f.has_fused = true;
+  }
+  for (std::size_t i = 0; i < f.n; ++i) {
     uart::SensorRecord& r = f.sensor[i];
     r.status = samples_[i].status;
     r.sample_valid = samples_[i].valid;
@@ -60,7 +66,9 @@ void FirmwareLoop::answer(const uart::Command& c, Action& action) {
     case uart::Op::rate:
       // The MPU's divider gives 1000/k Hz: a rate between those would send
       // repeated samples as new ones. The frames need ~25 kB/s at 200 Hz.
-      if (c.rate_hz < 4 || c.rate_hz > 500 || 1000 % c.rate_hz != 0) {
+      // In fused mode the bandwidths must stay below half the new rate.
+      if (c.rate_hz < 4 || c.rate_hz > 500 || 1000 % c.rate_hz != 0 ||
+          ((mode_ & uart::kModeFused) && !OnchipFusion::fits(c.rate_hz, gyro_bw_, accel_bw_))) {
         a.status = uart::AckStatus::bad_value;
       } else if (c.rate_hz != rate_hz_) {
         rate_hz_ = c.rate_hz;
@@ -68,14 +76,24 @@ void FirmwareLoop::answer(const uart::Command& c, Action& action) {
       }
       break;
     case uart::Op::bandwidth:
-      // The filter bandwidths are the on-chip fusion's, which is not in this
-      // build yet: refused rather than acknowledged and ignored.
-      a.status = uart::AckStatus::bad_value;
+      // Taken in any mode, for the fusion now or when it is turned on.
+      if (!OnchipFusion::fits(rate_hz_, c.gyro_bandwidth_hz, c.accel_bandwidth_hz)) {
+        a.status = uart::AckStatus::bad_value;
+      } else {
+        gyro_bw_ = c.gyro_bandwidth_hz;
+        accel_bw_ = c.accel_bandwidth_hz;
+        if (fusion_.configured()) fusion_.retune(gyro_bw_, accel_bw_);
+      }
       break;
     case uart::Op::mode:
-      // On-chip fusion is not in this build yet: raw only.
-      if (c.mode != uart::kModeRaw) a.status = uart::AckStatus::bad_value;
-      else mode_ = c.mode;
+      if (c.mode == 0 || (c.mode & ~(uart::kModeRaw | uart::kModeFused)) ||
+          ((c.mode & uart::kModeFused) && !OnchipFusion::fits(rate_hz_, gyro_bw_, accel_bw_))) {
+        a.status = uart::AckStatus::bad_value;
+      } else {
+        // Turned on, the fusion starts afresh; it keeps its state while on.
+        if ((c.mode & uart::kModeFused) && !(mode_ & uart::kModeFused)) fusion_.configure(settings_, gyro_bw_, accel_bw_);
+        mode_ = c.mode;
+      }
       break;
     case uart::Op::ping: break;
     default: a.status = uart::AckStatus::unknown_op;

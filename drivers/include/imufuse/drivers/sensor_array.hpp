@@ -25,6 +25,10 @@
 #include "imufuse/drivers/mpu_driver.hpp"
 #include "imufuse/drivers/parallel_bus.hpp"
 
+#ifndef IMUFUSE_MAX_SENSORS
+#define IMUFUSE_MAX_SENSORS 8
+#endif
+
 namespace imufuse::drivers {
 
 // One sensor of the array: where it is and how to set it up.
@@ -46,7 +50,8 @@ enum class SensorArrayError : std::uint8_t { none, no_sensors, too_many, no_such
 
 class SensorArray {
  public:
-  static constexpr std::size_t kMaxSensors = 8;
+  // 8 on the host, the firmware's 4 in its build (fusion/types.hpp says why).
+  static constexpr std::size_t kMaxSensors = IMUFUSE_MAX_SENSORS;
   static constexpr std::uint64_t kNever = MpuDriver::kNever;
   // Bring-up gives up on a sensor that neither runs nor has failed by then
   // (one whose configuration keeps reading back wrong).

@@ -1,7 +1,7 @@
 // The firmware's work without its hardware: four MPUs brought up by the
 // shared engine, then at every tick one lockstep cycle, the magnetometers,
-// and one sample frame to the host; between ticks the host's commands, each
-// acknowledged. The board's main() runs it on the FIO port, the cycle
+// in fused mode the on-chip fusion, and one sample frame to the host;
+// between ticks the host's commands, each acknowledged. The board's main() runs it on the FIO port, the cycle
 // counter and UART0; a host build runs it on the simulator and a pty.
 // Portable: no heap, no exceptions.
 #pragma once
@@ -13,6 +13,7 @@
 #include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/uart_frame.hpp"
 #include "lpc1768/byte_link.hpp"
+#include "lpc1768/onchip_fusion.hpp"
 
 namespace lpc1768 {
 
@@ -38,7 +39,8 @@ class FirmwareLoop {
   Action poll();
 
   std::uint32_t rate_hz() const { return rate_hz_; }
-  std::uint8_t mode() const { return mode_; }
+  std::uint8_t mode() const { return mode_; }  // uart::kModeRaw | kModeFused
+  const OnchipFusion& fusion() const { return fusion_; }
   std::uint16_t seq() const { return seq_; }
   const imufuse::drivers::SensorArray& array() const { return *array_; }
   std::uint64_t frames_sent() const { return sent_; }
@@ -54,6 +56,10 @@ class FirmwareLoop {
   ByteLink& link_;
   std::uint32_t rate_hz_;
   std::uint8_t mode_ = imufuse::drivers::uart::kModeRaw;
+  imufuse::drivers::MpuSettings settings_{};
+  // The bandwidths the fusion runs at, kept while it is off.
+  float gyro_bw_ = 10, accel_bw_ = 10;
+  OnchipFusion fusion_;
   std::optional<imufuse::drivers::SensorArray> array_;
   std::array<imufuse::drivers::MpuSample, kSensors> samples_{};
   std::array<imufuse::drivers::MagSample, kSensors> mags_{};

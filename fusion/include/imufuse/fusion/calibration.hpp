@@ -9,7 +9,7 @@
 
 namespace imufuse::fusion {
 
-using Mat3 = std::array<double, 9>;  // row-major
+using Mat3 = std::array<Real, 9>;    // row-major
 
 inline constexpr Mat3 kIdentity3 = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 
@@ -19,7 +19,7 @@ inline Vec3 mat3_apply(const Mat3& m, const Vec3& v) {
           m[6] * v[0] + m[7] * v[1] + m[8] * v[2]};
 }
 // True when m is a rotation (orthonormal, det +1) to within tol.
-bool mat3_is_rotation(const Mat3& m, double tol = 1e-6);
+bool mat3_is_rotation(const Mat3& m, Real tol = 1e-6);
 
 struct TriadCalibration {
   Vec3 scale{1, 1, 1};   // multiplies the datasheet-scaled reading
@@ -40,7 +40,7 @@ struct TriadCalibration {
       return apply(x);
     }
     Vec3 u{};
-    for (int k = 0; k < 3; ++k) u[k] = (valid >> k & 1u) ? x[k] * scale[k] - bias[k] : 0.0;
+    for (int k = 0; k < 3; ++k) u[k] = (valid >> k & 1u) ? x[k] * scale[k] - bias[k] : Real(0);
     valid_out = valid_outputs(valid);
     return mat3_apply(matrix, u);
   }
@@ -51,7 +51,7 @@ struct TriadCalibration {
     unsigned out = 0;
     for (int a = 0; a < 3; ++a) {
       bool ok = true;
-      for (int k = 0; k < 3; ++k) ok &= matrix[a * 3 + k] == 0.0 || (valid >> k & 1u);
+      for (int k = 0; k < 3; ++k) ok &= matrix[a * 3 + k] == 0 || (valid >> k & 1u);
       out |= ok ? 1u << a : 0u;
     }
     return out;

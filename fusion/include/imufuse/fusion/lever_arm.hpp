@@ -13,7 +13,7 @@ Vec3 cross(const Vec3& a, const Vec3& b);
 class LeverArmCompensator {
  public:
   // cutoff_hz: first-order low-pass on the differentiated rate.
-  bool configure(double fs, double cutoff_hz);
+  bool configure(Real fs, Real cutoff_hz);
   void reset();
 
   // Feed the fused rate of this sample before compensating.
@@ -25,8 +25,8 @@ class LeverArmCompensator {
   const Vec3& angular_acceleration() const { return omega_dot_; }
 
  private:
-  double fs_ = 200;
-  double alpha_ = 1;
+  Real fs_ = 200;
+  Real alpha_ = 1;
   Vec3 omega_{};
   Vec3 omega_dot_{};
   bool have_previous_ = false;

@@ -20,7 +20,7 @@ class ChannelFusion {
   // diagonal is read when `full` is false. Returns false (and keeps the old
   // setting) when n is out of range, a variance is not positive, or a full r
   // is not symmetric positive definite.
-  bool set_covariance(int n, const double* r, bool full);
+  bool set_covariance(int n, const Real* r, bool full);
 
   // Equal: the plain mean over S (the averaging baselines); r_T is then the
   // variance of that mean, 1' r_S 1 / |S|^2.
@@ -28,12 +28,12 @@ class ChannelFusion {
 
   // Fuses the sensors in `mask` (bit i = sensor i valid). Returns false when
   // the mask is empty (no output this sample). Never allocates.
-  bool fuse(const double* z, std::uint32_t mask, double& z_t, double& r_t);
+  bool fuse(const Real* z, std::uint32_t mask, Real& z_t, Real& r_t);
 
   // Weights of the last fused set (zero for excluded sensors).
-  const std::array<double, kMaxSensors>& weights() const { return w_; }
+  const std::array<Real, kMaxSensors>& weights() const { return w_; }
   std::uint32_t weights_mask() const { return cached_mask_; }
-  double fused_variance() const { return r_t_; }
+  Real fused_variance() const { return r_t_; }
   std::uint64_t recomputations() const { return recomputations_; }
   int sensors() const { return n_; }
 
@@ -43,10 +43,10 @@ class ChannelFusion {
   int n_ = 0;
   bool full_ = false;
   Weighting weighting_ = Weighting::Information;
-  std::array<double, kMaxSensors * kMaxSensors> r_{};
+  std::array<Real, kMaxSensors * kMaxSensors> r_{};
   std::uint32_t cached_mask_ = 0;  // 0 = nothing cached
-  std::array<double, kMaxSensors> w_{};
-  double r_t_ = 0;
+  std::array<Real, kMaxSensors> w_{};
+  Real r_t_ = 0;
   std::uint64_t recomputations_ = 0;
 };
 

@@ -26,22 +26,22 @@ enum class Method : std::uint8_t {
 
 struct PipelineConfig {
   int n_sensors = 4;
-  double rate_hz = 200;
+  Real rate_hz = 200;
   Method method = Method::Kf;
   Discretization discretization = Discretization::Exact;
   FilterTuning gyro{FilterTuning::By::Bandwidth, 10.0};
   FilterTuning accel{FilterTuning::By::Bandwidth, 10.0};
 
   // Noise density per sensor and channel (units/sqrt(Hz)): the diagonal of R.
-  std::array<std::array<double, kChannels>, kMaxSensors> noise_density{};
+  std::array<std::array<Real, kChannels>, kMaxSensors> noise_density{};
   // Optional full R per channel (units^2/Hz, n x n row-major, R_ii = N_i^2);
   // when set for a channel it replaces that channel's noise densities.
   std::array<bool, kChannels> full_covariance{};
-  std::array<std::array<double, kMaxSensors * kMaxSensors>, kChannels> covariance{};
+  std::array<std::array<Real, kMaxSensors * kMaxSensors>, kChannels> covariance{};
 
   std::array<SensorCalibration, kMaxSensors> calibration{};
   bool lever_arm = false;                 // compensate accels with `position`
-  double angular_accel_cutoff_hz = 20;    // low-pass on d(omega)/dt for the lever arm
+  Real angular_accel_cutoff_hz = 20;      // low-pass on d(omega)/dt for the lever arm
   // The sensor health model: detection thresholds, offsets, adaptive noise.
   // (Named `gate` for the config code that fills it.)
   SensorHealthConfig gate{};
@@ -74,7 +74,7 @@ class Pipeline {
   bool set_tuning(SensorType type, FilterTuning tuning);
   FilterTuning tuning(SensorType type) const;
   // Current bandwidth of a channel (follows r_T when Q was fixed).
-  double bandwidth_hz(int channel) const { return filters_[channel].bandwidth_hz(); }
+  Real bandwidth_hz(int channel) const { return filters_[channel].bandwidth_hz(); }
 
   void reset();
 

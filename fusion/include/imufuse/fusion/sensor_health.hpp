@@ -96,19 +96,19 @@ namespace imufuse::fusion {
 
 struct SensorHealthConfig {
   // Readings within two 16-bit counts of +-full scale count as saturated.
-  double gyro_full_scale = 0;      // rad/s, 0 = no saturation check
-  double accel_full_scale = 0;     // m/s^2, 0 = no saturation check
+  Real gyro_full_scale = 0;        // rad/s, 0 = no saturation check
+  Real accel_full_scale = 0;       // m/s^2, 0 = no saturation check
   int stuck_samples = 25;          // identical triads in a row that exclude, 0 = off
   int missing_samples = 5;         // samples in a row without a measurement that exclude
   int saturated_samples = 5;       // samples in a row at the rail that exclude
-  double inconsistency_sigma = 7;  // K, standard deviations of the filtered residual, 0 = off
+  Real inconsistency_sigma = 7;    // K, standard deviations of the filtered residual, 0 = off
   int suspect_samples = 3;         // alarms in a row that turn suspect into excluded
   int recover_samples = 200;       // checked samples from recovering back to ok
-  double outlier_sigma = 0;        // |e| beyond this leaves out that one sample, 0 = off
-  double offset_tau_s = 30;        // time constant of the learned offsets, s
-  double scale_tolerance = 0.03;   // kappa: relative disagreement under motion, 0..1
+  Real outlier_sigma = 0;          // |e| beyond this leaves out that one sample, 0 = off
+  Real offset_tau_s = 30;          // time constant of the learned offsets, s
+  Real scale_tolerance = 0.03;     // kappa: relative disagreement under motion, 0..1
   bool adaptive_noise = true;      // learn each sensor's noise online
-  double adaptive_tau_s = 2;       // time constant of the noise estimate, s
+  Real adaptive_tau_s = 2;         // time constant of the noise estimate, s
 };
 
 enum class HealthState : std::uint8_t { Ok, Suspect, Excluded, Recovering };
@@ -147,17 +147,17 @@ struct ChannelHealth {
   HealthReason reason = HealthReason::None;  // None only while ok
   std::uint32_t samples_in_state = 0;
   bool checked = false;          // the residual was computed this sample
-  double residual_mean = 0;      // mu, the filtered normalised residual
-  double residual_variance = 0;  // s^2, its expected variance (alarm when mu^2 > K^2 s^2)
-  double offset = 0;             // o, learned offset against the others, SI units
-  double noise_variance = 0;          // r_hat, estimated per-sample variance, SI units^2
-  double noise_variance_in_use = 0;   // r in the fusion weights
+  Real residual_mean = 0;        // mu, the filtered normalised residual
+  Real residual_variance = 0;    // s^2, its expected variance (alarm when mu^2 > K^2 s^2)
+  Real offset = 0;               // o, learned offset against the others, SI units
+  Real noise_variance = 0;            // r_hat, estimated per-sample variance, SI units^2
+  Real noise_variance_in_use = 0;     // r in the fusion weights
 
   // mu / s: the filtered residual in its own standard deviations (+-K alarms).
-  double residual() const { return residual_variance > 0 ? residual_mean / std::sqrt(residual_variance) : 0; }
+  Real residual() const { return residual_variance > 0 ? residual_mean / std::sqrt(residual_variance) : 0; }
   // As noise densities (units/sqrt(Hz)) at sample rate fs: sqrt(r / fs).
-  double noise_density(double fs) const { return std::sqrt(noise_variance / fs); }
-  double noise_density_in_use(double fs) const { return std::sqrt(noise_variance_in_use / fs); }
+  Real noise_density(Real fs) const { return std::sqrt(noise_variance / fs); }
+  Real noise_density_in_use(Real fs) const { return std::sqrt(noise_variance_in_use / fs); }
 };
 
 struct SensorHealth {
@@ -169,7 +169,7 @@ struct SensorHealth {
 };
 
 // Per-sample variance of each sensor and channel, r_ii = N_i^2 fs.
-using SensorVariances = std::array<std::array<double, kChannels>, kMaxSensors>;
+using SensorVariances = std::array<std::array<Real, kChannels>, kMaxSensors>;
 
 class SensorHealthModel {
  public:
@@ -180,7 +180,7 @@ class SensorHealthModel {
 
   // r: configured per-sample variances; full[c]: channel c has a full R (no
   // adaptation). Call only with a config that config_error() accepts.
-  void configure(const SensorHealthConfig& config, int n_sensors, double fs, const SensorVariances& r,
+  void configure(const SensorHealthConfig& config, int n_sensors, Real fs, const SensorVariances& r,
                  const std::array<bool, kChannels>& full);
   void reset();
   // Forgets what was learned about one sensor (offsets, residuals, state) but
@@ -207,12 +207,12 @@ class SensorHealthModel {
   // in use changed: push variances(c) into the fusion before fusing them.
   std::uint8_t evaluate(SensorType type, const ArraySample& calibrated,
                         std::array<std::uint32_t, kChannels>& admit);
-  const double* corrected(int c) const { return fuse_z_[c].data(); }
+  const Real* corrected(int c) const { return fuse_z_[c].data(); }
   // After fusing channel c over `mask` with `weights` (ChannelFusion's): the
   // offsets learn from the fused value. Skip when nothing was fused.
-  void learn(int c, const std::array<double, kMaxSensors>& weights, std::uint32_t mask);
+  void learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask);
   // Per-sample variances in use on channel c (n_sensors entries).
-  const double* variances(int c) const { return r_use_[c].data(); }
+  const Real* variances(int c) const { return r_use_[c].data(); }
 
   const SensorHealth& health(int sensor) const { return health_[sensor]; }
 
@@ -221,8 +221,8 @@ class SensorHealthModel {
     std::uint32_t missing_run = 0, saturated_run = 0, alarm_run = 0, good_run = 0;
     std::uint32_t learned = 0;  // offset updates so far (saturating)
     std::uint32_t checks = 0;   // residual updates so far (saturating)
-    double v_fast = 1, v_mu = 0, e_prev = 0;
-    double d_mean = 0;  // running mean of d (rate kAlpha), for the noise estimate
+    Real v_fast = 1, v_mu = 0, e_prev = 0;
+    Real d_mean = 0;    // running mean of d (rate kAlpha), for the noise estimate
     std::array<float, kMuLag> mu_history{};  // the last values of mu, a ring
     std::uint8_t mu_next = 0;
     bool have_prev = false;
@@ -231,41 +231,41 @@ class SensorHealthModel {
   struct Cache {  // leave-one-out constants for one trusted set and one r
     std::uint32_t mask = 0;
     std::uint32_t version = 0;  // 0 = invalid
-    double inv_info = 0;                     // (sum_T 1/r)^-1
-    std::array<double, kMaxSensors> var_loo{};  // var_-i
-    std::array<double, kMaxSensors> base{};     // r_i + var_-i
-    std::array<double, kMaxSensors> inv_sd{};   // 1/sqrt(base)
+    Real inv_info = 0;                       // (sum_T 1/r)^-1
+    std::array<Real, kMaxSensors> var_loo{};    // var_-i
+    std::array<Real, kMaxSensors> base{};       // r_i + var_-i
+    std::array<Real, kMaxSensors> inv_sd{};     // 1/sqrt(base)
   };
 
   void enter(int i, int c, HealthState s, HealthReason r);
   void apply_condition(int i, int c, std::uint32_t present);
   std::uint32_t initial_trusted(int c, std::uint32_t present) const;
   const Cache& refresh(int c, std::uint32_t trusted);
-  std::uint32_t decide(int c, std::uint32_t present, std::uint32_t trusted, double motion2);
+  std::uint32_t decide(int c, std::uint32_t present, std::uint32_t trusted, Real motion2);
   bool push_noise(int c);
   void summarise(int i);
 
   SensorHealthConfig config_{};
   int n_ = 0;
-  double fs_ = 200;
-  double alarm2_ = 0, clear2_ = 0;          // K^2, (K/2)^2
-  double offset_alpha_ = 0, adapt_alpha_ = 0;
+  Real fs_ = 200;
+  Real alarm2_ = 0, clear2_ = 0;            // K^2, (K/2)^2
+  Real offset_alpha_ = 0, adapt_alpha_ = 0;
   std::uint32_t mean_samples_ = 1;          // 1 / offset_alpha_: a running mean until then
   bool checking_ = false;                   // any residual test or adaptation on
   std::uint32_t changed_ = 0;               // sensors whose state changed: summarise them
   std::array<bool, kChannels> full_{};
   SensorVariances r_config_{};
-  std::array<std::array<double, kMaxSensors>, kChannels> r_use_{};
-  std::array<std::array<double, kMaxSensors>, kChannels> inv_r_{};
+  std::array<std::array<Real, kMaxSensors>, kChannels> r_use_{};
+  std::array<std::array<Real, kMaxSensors>, kChannels> inv_r_{};
   std::array<std::uint32_t, kChannels> r_version_{};
   std::array<Cache, kChannels> cache_{};
   std::array<std::array<Track, kChannels>, kMaxSensors> track_{};
   std::array<std::array<Condition, kChannels>, kMaxSensors> condition_{};
   std::array<std::uint32_t, kChannels> learners_{};  // sensors whose offset learn() updates
-  std::array<double, kChannels> slow_mean_{};        // m_slow per channel
+  std::array<Real, kChannels> slow_mean_{};          // m_slow per channel
   std::array<std::uint32_t, kChannels> slow_count_{};
-  std::array<std::array<double, kMaxSensors>, kChannels> z_{};       // z - o, for the checks
-  std::array<std::array<double, kMaxSensors>, kChannels> fuse_z_{};  // z - o once learned, for the fusion
+  std::array<std::array<Real, kMaxSensors>, kChannels> z_{};         // z - o, for the checks
+  std::array<std::array<Real, kMaxSensors>, kChannels> fuse_z_{};    // z - o once learned, for the fusion
   // Stuck detection, sensor frame: per sensor and type the last triad and its run.
   std::array<std::array<Vec3, 2>, kMaxSensors> last_{};
   std::array<std::array<int, 2>, kMaxSensors> repeats_{};

@@ -5,6 +5,8 @@
 
 #include <cstdint>
 
+#include "imufuse/fusion/real.hpp"
+
 namespace imufuse::fusion {
 
 enum class Discretization : std::uint8_t {
@@ -17,36 +19,36 @@ enum class Discretization : std::uint8_t {
 struct FilterTuning {
   enum class By : std::uint8_t { Bandwidth, ProcessNoise, None };
   By by = By::Bandwidth;
-  double value = 10.0;  // Hz, or Q in units^2/s^3; ignored for None (pass-through)
+  Real value = 10.0;  // Hz, or Q in units^2/s^3; ignored for None (pass-through)
 };
 
 // The one rule for a filter bandwidth, wherever it comes from (the config,
 // `imufuse set` and the socket, the mirror, `imufuse fuse`): from
 // kMinBandwidthHz (below it the gain rounds towards zero and the output
 // freezes: 1e-300 Hz would never move again) to below half the sample rate.
-inline constexpr double kMinBandwidthHz = 1e-6;
+inline constexpr Real kMinBandwidthHz = 1e-6;
 // nullptr when `hz` is a bandwidth the filter takes at rate fs, else why, as
 // a phrase to follow the setting's name ("must be ..."), a string literal.
-const char* bandwidth_error(double hz, double fs);
+const char* bandwidth_error(Real hz, Real fs);
 
-double bandwidth_to_process_noise(double bandwidth_hz, double r_t, double fs);
-double process_noise_to_bandwidth(double q_continuous, double r_t, double fs);
+Real bandwidth_to_process_noise(Real bandwidth_hz, Real r_t, Real fs);
+Real process_noise_to_bandwidth(Real q_continuous, Real r_t, Real fs);
 
 // Steady-state gain for per-sample measurement variance r_t.
-double steady_state_gain(double q_continuous, double r_t, double fs, Discretization d);
+Real steady_state_gain(Real q_continuous, Real r_t, Real fs, Discretization d);
 
 class SteadyStateFilter {
  public:
   // Returns false for a non-positive rate or a negative / non-finite value,
   // or a bandwidth at or above Nyquist.
-  bool configure(FilterTuning tuning, Discretization d, double fs);
+  bool configure(FilterTuning tuning, Discretization d, Real fs);
 
   // Cheap when r_t is unchanged; recomputes the gain when it changed (the
   // valid sensor set changed). The tuned quantity stays fixed.
-  void set_measurement_variance(double r_t);
+  void set_measurement_variance(Real r_t);
 
   // Next posterior. The first sample after reset() initialises the state.
-  double update(double z_t) {
+  Real update(Real z_t) {
     if (!initialised_) {
       x_ = z_t;
       initialised_ = true;
@@ -61,10 +63,10 @@ class SteadyStateFilter {
   bool retune(FilterTuning tuning);
 
   void reset() { initialised_ = false; }
-  double state() const { return x_; }
-  double gain() const { return gain_; }
-  double bandwidth_hz() const;        // current, given the current r_t
-  double process_noise() const;       // current Q, given the current r_t
+  Real state() const { return x_; }
+  Real gain() const { return gain_; }
+  Real bandwidth_hz() const;        // current, given the current r_t
+  Real process_noise() const;       // current Q, given the current r_t
   FilterTuning tuning() const { return tuning_; }
   Discretization discretization() const { return disc_; }
 
@@ -73,10 +75,10 @@ class SteadyStateFilter {
 
   FilterTuning tuning_{};
   Discretization disc_ = Discretization::Exact;
-  double fs_ = 200;
-  double r_t_ = -1;  // unset
-  double gain_ = 1;
-  double x_ = 0;
+  Real fs_ = 200;
+  Real r_t_ = -1;  // unset
+  Real gain_ = 1;
+  Real x_ = 0;
   bool initialised_ = false;
 };
 

@@ -6,9 +6,17 @@
 #include <cstdint>
 #include <limits>
 
+#include "imufuse/fusion/real.hpp"
+
 namespace imufuse::fusion {
 
-inline constexpr int kMaxSensors = 8;
+// The array's capacity: 8 on the host. The firmware builds the cores for its
+// four sensors (IMUFUSE_MAX_SENSORS=4, drivers/lpc1768/CMakeLists.txt) to fit
+// the LPC1768's RAM; the drivers' SensorArray takes the same value.
+#ifndef IMUFUSE_MAX_SENSORS
+#define IMUFUSE_MAX_SENSORS 8
+#endif
+inline constexpr int kMaxSensors = IMUFUSE_MAX_SENSORS;
 inline constexpr int kAxes = 3;
 // Six independent channels: gyro x, y, z then accel x, y, z.
 inline constexpr int kChannels = 6;
@@ -19,14 +27,14 @@ constexpr int channel_index(SensorType type, int axis) {
   return static_cast<int>(type) * kAxes + axis;
 }
 
-using Vec3 = std::array<double, 3>;
+using Vec3 = std::array<Real, 3>;
 
 // Bit c of a channel mask is channel c (channel_index order).
 inline constexpr std::uint8_t kAllChannels = 0x3f;
 inline constexpr std::uint8_t kGyroChannels = 0x07;
 inline constexpr std::uint8_t kAccelChannels = 0x38;
 
-inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+inline constexpr Real kNaN = std::numeric_limits<Real>::quiet_NaN();
 
 // One physical sensor's measurement in SI units (rad/s, m/s^2, degC).
 // A channel whose bit is clear in `valid` carries no measurement this sample
@@ -34,7 +42,7 @@ inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct SensorSample {
   Vec3 gyro{};
   Vec3 accel{};
-  double temp = kNaN;
+  Real temp = kNaN;
   std::uint8_t valid = 0;   // channel mask
   bool temp_valid = false;
   // The magnetic field, tesla, when the sensor has a magnetometer and it gave
@@ -42,8 +50,8 @@ struct SensorSample {
   bool mag_valid = false;
   Vec3 mag{};
 
-  double channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
-  double& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
+  Real channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
+  Real& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
   bool has(int c) const { return (valid >> c) & 1u; }
 };
 
@@ -60,7 +68,7 @@ struct FusedSample {
   std::uint64_t seq = 0;
   Vec3 gyro{};
   Vec3 accel{};
-  double temp = kNaN;
+  Real temp = kNaN;
   // Bit i set when sensor i contributed to at least one channel.
   std::uint32_t used = 0;
   // Per channel: which sensors contributed.
@@ -68,8 +76,8 @@ struct FusedSample {
   // Channels with an output this sample (no valid sensor -> bit clear).
   std::uint8_t valid = 0;
 
-  double channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
-  double& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
+  Real channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
+  Real& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
 };
 
 }  // namespace imufuse::fusion
