@@ -52,7 +52,10 @@ struct SerialSource::Impl {
   // Published for the I/O thread.
   std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0}, restarts{0},
       read_errors{0};
-  std::array<std::atomic<std::uint64_t>, fusion::kMaxSensors> bad_transfer{}, nack{};
+  // The firmware's driver counters by bus, as its last counters frame gave
+  // them, and what earlier runs of it had reached (a restart zeroes them).
+  using BusCounters = std::array<std::atomic<std::uint64_t>, drv::kMpuCounterFields.size()>;
+  std::array<BusCounters, uart::kMaxSensors> reported{}, before_restart{};
 
   // The next complete frame of any kind, until `deadline`: Got::nothing on
   // timeout or interrupt, Got::error on a read error.
@@ -61,6 +64,7 @@ struct SerialSource::Impl {
       while (buf_pos < buf_len) {
         const auto g = reader.push(buf[buf_pos++]);
         if (g == uart::FrameReader::Got::error) publish_errors();
+        if (g == uart::FrameReader::Got::counters) take_counters(reader.counters_frame());
         if (g == uart::FrameReader::Got::samples || g == uart::FrameReader::Got::ack ||
             g == uart::FrameReader::Got::command)
           return g;
@@ -78,6 +82,18 @@ struct SerialSource::Impl {
       buf_len = static_cast<std::size_t>(n);
       buf_pos = 0;
     }
+  }
+
+  void take_counters(const uart::CountersFrame& f) {
+    for (std::size_t b = 0; b < f.n; ++b)
+      for (std::size_t k = 0; k < drv::kMpuCounterFields.size(); ++k)
+        reported[b][k].store(f.sensor[b].*drv::kMpuCounterFields[k].member, std::memory_order_relaxed);
+  }
+  void firmware_restarted() {
+    for (std::size_t b = 0; b < uart::kMaxSensors; ++b)
+      for (std::size_t k = 0; k < drv::kMpuCounterFields.size(); ++k)
+        before_restart[b][k].fetch_add(reported[b][k].exchange(0, std::memory_order_relaxed),
+                                       std::memory_order_relaxed);
   }
 
   void publish_errors() {
@@ -211,6 +227,7 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     // its default rate. Not lost frames: set it up again; the acks are
     // skipped by the reads that follow.
     m.restarts.fetch_add(1, std::memory_order_relaxed);
+    m.firmware_restarted();
     uart::Command c = m.rate_command();
     c.seq = ++m.command_seq;
     m.send(c);
@@ -228,10 +245,6 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     const auto bus = static_cast<std::size_t>(m.cfg.sensors[k].bus);
     if (bus >= f.n) continue;
     const uart::SensorRecord& r = f.sensor[bus];
-    if (r.status != drv::BusStatus::ok && r.status != drv::BusStatus::inactive) {
-      m.bad_transfer[k].fetch_add(1, std::memory_order_relaxed);
-      if (r.status == drv::BusStatus::nack) m.nack[k].fetch_add(1, std::memory_order_relaxed);
-    }
     fusion::SensorSample& o = out.sensor[k];
     if (r.mag_valid) {
       o.mag_valid = true;
@@ -255,10 +268,15 @@ void SerialSource::interrupt() { impl_->interrupted.store(true, std::memory_orde
 const std::vector<SensorInfo>& SerialSource::sensors() const { return impl_->info; }
 
 drivers::MpuCounters SerialSource::counters(int sensor) const {
+  // The firmware's own driver counters (its counters frame, once a second),
+  // summed over its restarts.
   drv::MpuCounters c;
   if (sensor < 0 || static_cast<std::size_t>(sensor) >= impl_->info.size()) return c;
-  c.bad_transfer = impl_->bad_transfer[static_cast<std::size_t>(sensor)].load(std::memory_order_relaxed);
-  c.nack = impl_->nack[static_cast<std::size_t>(sensor)].load(std::memory_order_relaxed);
+  const auto bus = static_cast<std::size_t>(impl_->cfg.sensors[static_cast<std::size_t>(sensor)].bus);
+  if (bus >= uart::kMaxSensors) return c;
+  for (std::size_t k = 0; k < drv::kMpuCounterFields.size(); ++k)
+    c.*drv::kMpuCounterFields[k].member = impl_->before_restart[bus][k].load(std::memory_order_relaxed) +
+                                          impl_->reported[bus][k].load(std::memory_order_relaxed);
   return c;
 }
 

@@ -15,8 +15,6 @@ SimRegisterArray::SimRegisterArray(std::size_t buses, MpuModel model) : count_(s
   array_ = std::make_unique<SequentialBusArray>(std::span(ptrs.data(), count_));
 }
 
-namespace {
-
 std::array<SimPart, kMaxBuses> one_part_per_bus(std::size_t buses, MpuModel model) {
   std::array<SimPart, kMaxBuses> parts{};
   for (std::size_t b = 0; b < std::min(buses, kMaxBuses); ++b) {
@@ -26,8 +24,6 @@ std::array<SimPart, kMaxBuses> one_part_per_bus(std::size_t buses, MpuModel mode
   }
   return parts;
 }
-
-}  // namespace
 
 SimWireArray::SimWireArray(std::size_t buses, MpuModel model, bool shared_scl, const BitBangTiming& timing)
     : SimWireArray(std::span(one_part_per_bus(buses, model).data(), std::min(buses, kMaxBuses)), buses, shared_scl,

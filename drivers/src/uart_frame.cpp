@@ -179,6 +179,31 @@ std::size_t encode(const Ack& a, std::span<std::uint8_t> out) {
   return finish(p, w.size(), out);
 }
 
+std::size_t encode(const CountersFrame& c, std::span<std::uint8_t> out) {
+  std::array<std::uint8_t, kMaxFrame> p{};
+  Out w(p);
+  const std::uint8_t n = c.n <= kMaxSensors ? c.n : static_cast<std::uint8_t>(kMaxSensors);
+  header(w, kCounters, c.seq);
+  w.u8(n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (const MpuCounterField& f : kMpuCounterFields) {
+      const std::uint64_t v = c.sensor[i].*f.member;
+      w.u32(v > 0xFFFFFFFFU ? 0xFFFFFFFFU : static_cast<std::uint32_t>(v));
+    }
+  return finish(p, w.size(), out);
+}
+
+bool parse_counters(std::span<const std::uint8_t> p, CountersFrame& out) {
+  In r(p);
+  if (r.u8() != kCounters || r.u8() != kVersion) return false;
+  out.seq = r.u16();
+  out.n = r.u8();
+  if (out.n > kMaxSensors) return false;
+  for (std::size_t i = 0; i < out.n; ++i)
+    for (const MpuCounterField& f : kMpuCounterFields) out.sensor[i].*f.member = r.u32();
+  return r.done();
+}
+
 bool parse_samples(std::span<const std::uint8_t> p, SampleFrame& out) {
   In r(p);
   if (r.u8() != kSamples || r.u8() != kVersion) return false;
@@ -283,6 +308,10 @@ FrameReader::Got FrameReader::finish() {
       if (!parse_ack(payload, ack_)) return fail(FrameError::malformed);
       ++counters_.frames;
       return Got::ack;
+    case kCounters:
+      if (!parse_counters(payload, counters_frame_)) return fail(FrameError::malformed);
+      ++counters_.frames;
+      return Got::counters;
     default: return fail(FrameError::malformed);
   }
 }

@@ -37,8 +37,18 @@ struct MemoryLink final : ByteLink {
   std::size_t room = 1U << 20;
 };
 
+// Four MPU-9150s, one a bus; `unwired` names a bus whose part never answers.
+std::array<drv::sim::SimPart, drv::kMaxBuses> parts(int unwired) {
+  auto p = drv::sim::one_part_per_bus(4, drv::MpuModel::mpu9150);
+  if (unwired >= 0) p[static_cast<std::size_t>(unwired)].wired = false;
+  return p;
+}
+
 struct Rig {
-  Rig() : sims(4, drv::MpuModel::mpu9150, true, drv::BitBangTiming::for_rate(400000)), loop(sims.bus(), link, 200) {
+  explicit Rig(int unwired = -1)
+      : parts_(parts(unwired)),
+        sims(std::span(parts_.data(), 4), 4, true, drv::BitBangTiming::for_rate(400000)),
+        loop(sims.bus(), link, 200) {
     loop.bring_up(sims);
   }
   void ticks(int n) {
@@ -54,6 +64,7 @@ struct Rig {
       const auto g = reader.push(b);
       if (g == uart::FrameReader::Got::samples) frames.push_back(reader.samples());
       if (g == uart::FrameReader::Got::ack) acks.push_back(reader.ack());
+      if (g == uart::FrameReader::Got::counters) counters.push_back(reader.counters_frame());
     }
     link.sent.clear();
   }
@@ -67,12 +78,14 @@ struct Rig {
       ++k;
     }
   }
+  std::array<drv::sim::SimPart, drv::kMaxBuses> parts_;
   drv::sim::SimWireArray sims;
   MemoryLink link;
   FirmwareLoop loop;
   uart::FrameReader reader;
   std::vector<uart::SampleFrame> frames;
   std::vector<uart::Ack> acks;
+  std::vector<uart::CountersFrame> counters;
 };
 
 TEST(FirmwareLoop, EveryTickIsOneFrameWithEachSensorsRawSample) {
@@ -107,7 +120,30 @@ TEST(FirmwareLoop, EveryTickIsOneFrameWithEachSensorsRawSample) {
     }
   }
   EXPECT_GE(mags, 16) << "the AK8975s, every other tick";
-  EXPECT_EQ(rig.loop.frames_sent(), 10U);
+  // And the driver counters, at the start: nothing has gone wrong.
+  ASSERT_EQ(rig.counters.size(), 1U);
+  EXPECT_EQ(rig.counters[0].seq, 0);
+  ASSERT_EQ(rig.counters[0].n, 4);
+  for (const auto& c : rig.counters[0].sensor)
+    for (const auto& f : drv::kMpuCounterFields) EXPECT_EQ(c.*f.member, 0U) << f.name;
+  EXPECT_EQ(rig.loop.frames_sent(), 11U);
+}
+
+TEST(FirmwareLoop, TheDriverCountersGoToTheHostOnceASecond) {
+  Rig rig(2);  // bus 2's part never answers
+  EXPECT_EQ(rig.loop.array().running_mask(), 0b1011U);
+  rig.ticks(401);
+  rig.read_back();
+  ASSERT_EQ(rig.frames.size(), 401U);
+  ASSERT_EQ(rig.counters.size(), 3U) << "at 0, 1 and 2 s";
+  EXPECT_EQ(rig.counters[1].seq, 200);
+  EXPECT_EQ(rig.counters[2].seq, 400);
+  // What the engine counts is what arrives, by the same names.
+  for (std::size_t i = 0; i < 4; ++i)
+    for (const auto& f : drv::kMpuCounterFields)
+      EXPECT_EQ(rig.counters[2].sensor[i].*f.member, rig.loop.array().counters(i).*f.member) << i << " " << f.name;
+  EXPECT_GT(rig.counters[2].sensor[2].nack, rig.counters[1].sensor[2].nack) << "the engine keeps looking for it";
+  EXPECT_EQ(rig.counters[2].sensor[0].bad_transfer, 0U);
 }
 
 TEST(FirmwareLoop, CommandsAreAnsweredAndARateChangeIsAskedFor) {
@@ -190,7 +226,7 @@ TEST(FirmwareLoop, AFullLinkDropsWholeFramesAndCountsThem) {
   Rig rig;
   rig.link.room = 50;  // less than a frame
   rig.ticks(3);
-  EXPECT_EQ(rig.loop.frames_dropped(), 3U);
+  EXPECT_EQ(rig.loop.frames_dropped(), 4U) << "three sample frames and the first counters";
   EXPECT_EQ(rig.loop.frames_sent(), 0U);
   rig.link.room = 1U << 20;
   rig.ticks(1);

@@ -161,6 +161,29 @@ TEST(UartFrame, CommandsAndAcksRoundTrip) {
   EXPECT_EQ(r.ack().status, AckStatus::bad_value);
 }
 
+TEST(UartFrame, CountersRoundTripByNameAndSaturateAt32Bits) {
+  CountersFrame c;
+  c.seq = 400;
+  c.n = 4;
+  for (std::size_t i = 0; i < 4; ++i) {
+    std::uint64_t v = 1 + 10 * i;
+    for (const auto& f : kMpuCounterFields) c.sensor[i].*f.member = v++;
+  }
+  c.sensor[3].nack = 1ULL << 40;  // more than the frame's u32 carries
+  Bytes wire(kMaxEncoded);
+  wire.resize(encode(c, wire));
+  EXPECT_EQ(wire.size(), 4U + 1 + 4 * 5 * 4 + 2 + 2);
+  FrameReader r;
+  ASSERT_EQ(feed(r, wire), std::vector{FrameReader::Got::counters});
+  const CountersFrame& g = r.counters_frame();
+  EXPECT_EQ(g.seq, 400);
+  ASSERT_EQ(g.n, 4);
+  for (std::size_t i = 0; i < 3; ++i)
+    for (const auto& f : kMpuCounterFields) EXPECT_EQ(g.sensor[i].*f.member, c.sensor[i].*f.member) << f.name;
+  EXPECT_EQ(g.sensor[3].nack, 0xFFFFFFFFU);
+  EXPECT_EQ(g.sensor[3].reset, c.sensor[3].reset);
+}
+
 TEST(UartFrame, EveryFlippedBitIsCaughtAndTheNextFrameIsRead) {
   const Bytes good = encoded(sample_frame(1, true));
   const Bytes next = encoded(sample_frame(2, true));

@@ -181,6 +181,27 @@ TEST(SerialBackend, AFirmwareThatRestartsIsSetUpAgainNotCountedAsLostFrames) {
   EXPECT_LT(s["link"]["lost_frames"].get<std::uint64_t>(), 100U) << "the reset's 100 ms, not a seq wrap\n" << s.dump();
 }
 
+// A sensor's counters in STATUS are the firmware's own driver counters
+// (its counters frame, once a second), summed over its restarts.
+TEST(SerialBackend, TheFirmwaresDriverCountersAreInStatusAcrossItsRestarts) {
+  Watched w({"--unwired", "2", "--restart-at", "1.6"});
+  ASSERT_TRUE(w.watch());
+  auto& p = w.p;
+  EXPECT_GE(w.samples_for(1300ms), 80) << p->log();  // 260 at 200 Hz; fewer under a sanitizer
+  const json before = status_of(*p);
+  ASSERT_EQ(before["sensors"].size(), 4U) << before.dump();
+  const auto nack = [](const json& s) { return s["sensors"][2]["counters"]["nack"].get<std::uint64_t>(); };
+  EXPECT_GT(nack(before), 0U) << "bus 2's part never answers\n" << before.dump();
+  EXPECT_GE(before["sensors"][2]["counters"]["bad_transfer"].get<std::uint64_t>(), nack(before));
+  EXPECT_FALSE(before["sensors"][2]["in_use"].get<bool>());
+  for (const char* k : {"bad_transfer", "nack", "register_mismatch", "reset", "stuck"})
+    EXPECT_EQ(before["sensors"][0]["counters"][k], 0) << k << ": " << before.dump();
+  EXPECT_GE(w.samples_for(1300ms), 80) << p->log();  // through the restart and its first counters
+  const json after = status_of(*p);
+  EXPECT_EQ(after["link"]["restarts"], 1) << after.dump();
+  EXPECT_GT(nack(after), nack(before)) << "the first run's count is kept\n" << after.dump();
+}
+
 TEST(SerialBackend, ADeviceThatDoesNotAnswerIsOneClearLine) {
   // A pty with nothing behind it: the rate command gets no ack.
   const int m = posix_openpt(O_RDWR | O_NOCTTY);

@@ -8,6 +8,8 @@
 //   --pull-at S        at S seconds, stop in the middle of a frame for 0.5 s
 //                      (a cable pulled and put back)
 //   --restart-at S     at S seconds, start again from reset (seq 0, 200 Hz)
+// and fail a sensor:
+//   --unwired B        the part on bus B never answers
 #include <fcntl.h>
 #include <stdlib.h>
 #include <termios.h>
@@ -84,14 +86,16 @@ class PtyLink final : public lpc1768::ByteLink {
 
 int main(int argc, char** argv) {
   Damage d;
+  int unwired = -1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--flip-every") d.flip_every = std::atol(argv[i + 1]);
     else if (a == "--cut-every") d.cut_every = std::atol(argv[i + 1]);
     else if (a == "--pull-at") d.pull_at_s = std::atof(argv[i + 1]);
     else if (a == "--restart-at") d.restart_at_s = std::atof(argv[i + 1]);
+    else if (a == "--unwired") unwired = std::atoi(argv[i + 1]);
     else {
-      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S]\n");
+      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S] [--unwired B]\n");
       return 64;
     }
   }
@@ -107,7 +111,9 @@ int main(int argc, char** argv) {
   std::printf("%s\n", ptsname(fd));
   std::fflush(stdout);
 
-  drv::sim::SimWireArray sims(4, drv::MpuModel::mpu9150, true, drv::BitBangTiming::for_rate(400000));
+  auto parts = drv::sim::one_part_per_bus(4, drv::MpuModel::mpu9150);
+  if (unwired >= 0 && unwired < 4) parts[static_cast<std::size_t>(unwired)].wired = false;
+  drv::sim::SimWireArray sims(std::span(parts.data(), 4), 4, true, drv::BitBangTiming::for_rate(400000));
   drv::sim::SimWireClock clock(sims.port(), true);
   PtyLink link(fd, d);
   std::optional<lpc1768::FirmwareLoop> fw;

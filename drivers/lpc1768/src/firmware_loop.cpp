@@ -44,6 +44,16 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
   }
   std::array<std::uint8_t, uart::kMaxEncoded> out{};
   send(std::span(out.data(), uart::encode(f, out)));
+  // Once a second, and right after a start, the driver counters.
+  if (ticks_to_counters_ == 0) {
+    uart::CountersFrame c;
+    c.seq = f.seq;
+    c.n = kSensors;
+    for (std::size_t i = 0; i < kSensors; ++i) c.sensor[i] = array_->counters(i);
+    send(std::span(out.data(), uart::encode(c, out)));
+    ticks_to_counters_ = rate_hz_;
+  }
+  --ticks_to_counters_;
   array_->recover(now_ns);
 }
 

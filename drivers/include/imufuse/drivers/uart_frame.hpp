@@ -20,6 +20,10 @@
 //            its sensitivity adjustment applied (the AK8975's +-1229 uT fits) }
 //   then, with flags bit 0: 6 x f32 gyro xyz (rad/s), accel xyz (m/s^2),
 //            u8 used (sensors fused)
+// Counters (device to host, once a second), kind = kCounters: u8 kind, u8
+// version, u16 the seq of the sample frame it follows, u8 n, then per sensor
+// its driver's counters (mpu_counters.hpp, in kMpuCounterFields' order) as
+// u32, saturating; they start again from zero when the device restarts.
 // A command (host to device), kind = kCommand: u8 kind, u8 version, u16 seq,
 // u8 op, then its argument: rate u16 Hz; bandwidth f32 gyro Hz, f32 accel
 // Hz; mode u8 (bit 0 raw, bit 1 fused); ping nothing. Every command is
@@ -35,6 +39,7 @@
 #include <span>
 
 #include "imufuse/drivers/bus_status.hpp"
+#include "imufuse/drivers/mpu_counters.hpp"
 
 namespace imufuse::drivers::uart {
 
@@ -48,7 +53,7 @@ inline constexpr std::size_t kMaxFrame = kMaxPayload + 2;  // with the CRC
 // COBS adds one byte per 254 and the delimiter.
 inline constexpr std::size_t kMaxEncoded = kMaxFrame + kMaxFrame / 254 + 2;
 
-enum Kind : std::uint8_t { kSamples = 1, kCommand = 2, kAck = 3 };
+enum Kind : std::uint8_t { kSamples = 1, kCommand = 2, kAck = 3, kCounters = 4 };
 enum class Op : std::uint8_t { rate = 1, bandwidth = 2, mode = 3, ping = 4 };
 enum class AckStatus : std::uint8_t { ok = 0, bad_value = 1, unknown_op = 2 };
 inline constexpr std::uint8_t kModeRaw = 1, kModeFused = 2;
@@ -82,6 +87,12 @@ struct SampleFrame {
   std::uint8_t used = 0;
 };
 
+struct CountersFrame {
+  std::uint16_t seq = 0;
+  std::uint8_t n = 0;
+  std::array<MpuCounters, kMaxSensors> sensor{};
+};
+
 struct Command {
   std::uint16_t seq = 0;
   Op op = Op::ping;
@@ -101,6 +112,7 @@ struct Ack {
 std::size_t encode(const SampleFrame& f, std::span<std::uint8_t> out);
 std::size_t encode(const Command& c, std::span<std::uint8_t> out);
 std::size_t encode(const Ack& a, std::span<std::uint8_t> out);
+std::size_t encode(const CountersFrame& c, std::span<std::uint8_t> out);
 
 // Why a frame was dropped; each is counted by FrameReader.
 enum class FrameError : std::uint8_t { none, cobs, crc, too_long, malformed };
@@ -109,7 +121,7 @@ enum class FrameError : std::uint8_t { none, cobs, crc, too_long, malformed };
 // A bad frame is counted and dropped; reading goes on at the next zero.
 class FrameReader {
  public:
-  enum class Got : std::uint8_t { nothing, samples, command, ack, error };
+  enum class Got : std::uint8_t { nothing, samples, command, ack, counters, error };
 
   // Takes one byte. On a delimiter that ends a good frame, the frame is
   // decoded into the matching member and its kind returned.
@@ -118,6 +130,7 @@ class FrameReader {
   const SampleFrame& samples() const { return samples_; }
   const Command& command() const { return command_; }
   const Ack& ack() const { return ack_; }
+  const CountersFrame& counters_frame() const { return counters_frame_; }
   FrameError last_error() const { return last_error_; }
 
   struct Counters {
@@ -139,6 +152,7 @@ class FrameReader {
   SampleFrame samples_{};
   Command command_{};
   Ack ack_{};
+  CountersFrame counters_frame_{};
   FrameError last_error_ = FrameError::none;
   Counters counters_{};
 };
@@ -147,5 +161,6 @@ class FrameReader {
 bool parse_samples(std::span<const std::uint8_t> p, SampleFrame& out);
 bool parse_command(std::span<const std::uint8_t> p, Command& out);
 bool parse_ack(std::span<const std::uint8_t> p, Ack& out);
+bool parse_counters(std::span<const std::uint8_t> p, CountersFrame& out);
 
 }  // namespace imufuse::drivers::uart

@@ -1,7 +1,8 @@
 // The firmware's work without its hardware: four MPUs brought up by the
 // shared engine, then at every tick one lockstep cycle, the magnetometers,
-// in fused mode the on-chip fusion, and one sample frame to the host;
-// between ticks the host's commands, each acknowledged. The board's main() runs it on the FIO port, the cycle
+// in fused mode the on-chip fusion, and one sample frame to the host (and
+// once a second the driver counters); between ticks the host's commands,
+// each acknowledged. The board's main() runs it on the FIO port, the cycle
 // counter and UART0; a host build runs it on the simulator and a pty.
 // Portable: no heap, no exceptions.
 #pragma once
@@ -65,6 +66,7 @@ class FirmwareLoop {
   std::array<imufuse::drivers::MagSample, kSensors> mags_{};
   imufuse::drivers::uart::FrameReader reader_;
   std::uint16_t seq_ = 0;
+  std::uint32_t ticks_to_counters_ = 0;
   std::uint64_t sent_ = 0, dropped_ = 0;
 };
 

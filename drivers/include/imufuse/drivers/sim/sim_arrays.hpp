@@ -41,6 +41,10 @@ struct SimPart {
   bool wired = true;       // false: the part exists but nothing on its bus answers
 };
 
+// One part at 0x68 on each of `buses` buses, each with its own noise: what
+// the first SimWireArray constructor builds, for a caller to change first.
+std::array<SimPart, kMaxBuses> one_part_per_bus(std::size_t buses, MpuModel model);
+
 // Wire level: the MPUs as I2C slaves on the simulated lines, driven by the
 // lockstep bit-bang engine in virtual time.
 class SimWireArray {
