@@ -75,6 +75,15 @@ void check_backend(const DaemonConfig& c, const Checker& k) {
                                                   "10, 20, 25, 40, 50, 100, 125, 200, 250, 500)");
     // Whole frames (127 bytes with the fused block, 10 bits a byte) within
     // 70 % of the link, so the UART drains between ticks.
+    if (c.serial.fusion == SerialConfig::Fusion::Firmware) {
+      // The firmware has one filter, the Kalman filter, tuned by bandwidth.
+      if (c.fusion.method != fusion::Method::Kf)
+        k.fail("acquisition.serial.fusion", "\"firmware\" runs the firmware's Kalman filter: fusion.method must be \"kf\"");
+      if (c.fusion.gyro.by != fusion::FilterTuning::By::Bandwidth ||
+          c.fusion.accel.by != fusion::FilterTuning::By::Bandwidth)
+        k.fail("acquisition.serial.fusion", "\"firmware\" tunes the firmware's filters by bandwidth: use "
+                                             "fusion.gyro_bandwidth and fusion.accel_bandwidth, not a process noise");
+    }
     if (c.rate_hz * 127 * 10 > 0.7 * c.serial.baud)
       k.fail("acquisition.rate", std::string(r) + " Hz is more than " + std::to_string(c.serial.baud) +
                                      " baud carries (at most " +

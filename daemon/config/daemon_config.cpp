@@ -322,6 +322,9 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
       c.positions["acquisition.serial.baud"] = ss.where("baud");
       ss.string("device", c.serial.device);
       ss.number("baud", c.serial.baud, 9600, 4000000);
+      c.positions["acquisition.serial.fusion"] = ss.where("fusion");
+      ss.choice("fusion", c.serial.fusion,
+                {std::pair{"daemon", SerialConfig::Fusion::Daemon}, std::pair{"firmware", SerialConfig::Fusion::Firmware}});
       ss.finish();
     }
     if (const toml::table* i = s.table("i2cdev")) {

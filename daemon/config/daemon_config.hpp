@@ -39,6 +39,12 @@ struct GpioConfig {
 struct SerialConfig {
   std::string device = "/dev/ttyUSB0";
   unsigned baud = 921600;  // 921600 or 460800
+  // Whose fusion the daemon publishes: its own, on the raw samples (with the
+  // config's noise, calibration and health model), or the firmware's
+  // on-chip one (datasheet noise, no calibration), passed through; the
+  // daemon's pipeline then still runs on the raw samples for health, raw
+  // clients and the mirror.
+  enum class Fusion : std::uint8_t { Daemon, Firmware } fusion = Fusion::Daemon;
 };
 
 // [acquisition.sim]: the simulated array's motion and faults (and a stall, to

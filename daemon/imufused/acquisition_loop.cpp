@@ -136,12 +136,16 @@ void AcquisitionLoop::run() {
     }
 
     TuningCommand cmd;
-    while (commands_.pop(cmd)) pipeline_.set_tuning(cmd.type, cmd.tuning);
+    while (commands_.pop(cmd)) {
+      pipeline_.set_tuning(cmd.type, cmd.tuning);
+      source_.retune(cmd.type, cmd.tuning);
+    }
 
     if (!source_.read(in, out.read_start_ns, out.read_end_ns)) {
       stats_.read_failures.fetch_add(1, std::memory_order_relaxed);
     } else {
       pipeline_.process(in, out.fused);
+      source_.device_fused(out.fused);
       out.calibrated = pipeline_.calibrated();
       for (int i = 0; i < in.n_sensors; ++i) {
         const fusion::SensorHealth& h = pipeline_.health(i);

@@ -57,6 +57,16 @@ class AcquisitionSource {
   // the cycle never waits behind what it outranks. Warns, never throws.
   virtual void follow_acquisition_priority(int /*priority*/) {}
 
+  // A source that fuses on the device (the serial backend with
+  // acquisition.serial.fusion = "firmware"): real-time, after the daemon's
+  // pipeline has run on the last read()'s raw samples, replaces the fused
+  // values and `used` in `out` with the device's for the same sample and
+  // returns true. False, and `out` untouched, for the others.
+  virtual bool device_fused(fusion::FusedSample& /*out*/) { return false; }
+  // Real-time: the daemon's filter was retuned (`set`); a device that fuses
+  // follows. Never fails: what the device answers is counted by the source.
+  virtual void retune(fusion::SensorType /*type*/, fusion::FilterTuning /*tuning*/) {}
+
   // Called from another thread at shutdown: a read() that hangs on a wedged
   // bus must give up soon after.
   virtual void interrupt() {}

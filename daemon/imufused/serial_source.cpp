@@ -33,7 +33,12 @@ constexpr std::uint64_t kSliceNs = 10 * kMs;  // interrupt() is seen within this
 }  // namespace
 
 struct SerialSource::Impl {
-  explicit Impl(const config::DaemonConfig& c) : cfg(c), port(io) {}
+  explicit Impl(const config::DaemonConfig& c)
+      : cfg(c),
+        port(io),
+        firmware_fusion(c.serial.fusion == config::SerialConfig::Fusion::Firmware),
+        gyro_bw(static_cast<float>(c.fusion.gyro.value)),
+        accel_bw(static_cast<float>(c.fusion.accel.value)) {}
 
   config::DaemonConfig cfg;
   asio::io_context io;
@@ -49,9 +54,16 @@ struct SerialSource::Impl {
   std::uint16_t command_seq = 0;
   std::uint64_t period_ns = 5 * kMs;
   std::atomic<bool> interrupted{false};
+  // acquisition.serial.fusion = "firmware": the chip's fused block of the
+  // last frame, passed through by device_fused().
+  const bool firmware_fusion;
+  float gyro_bw, accel_bw;
+  bool have_fused = false;
+  std::array<float, 6> fused{};
+  std::uint8_t fused_used = 0;
   // Published for the I/O thread.
   std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0}, restarts{0},
-      read_errors{0};
+      read_errors{0}, refused{0};
   // The firmware's driver counters by bus, as its last counters frame gave
   // them, and what earlier runs of it had reached (a restart zeroes them).
   using BusCounters = std::array<std::atomic<std::uint64_t>, drv::kMpuCounterFields.size()>;
@@ -130,11 +142,25 @@ struct SerialSource::Impl {
     c.rate_hz = static_cast<std::uint16_t>(cfg.rate_hz);
     return c;
   }
-  uart::Command raw_mode_command() const {
+  uart::Command mode_command() const {
     uart::Command c;
     c.op = uart::Op::mode;
-    c.mode = uart::kModeRaw;
+    c.mode = uart::kModeRaw | (firmware_fusion ? uart::kModeFused : 0);
     return c;
+  }
+  uart::Command bandwidth_command() const {
+    uart::Command c;
+    c.op = uart::Op::bandwidth;
+    c.gyro_bandwidth_hz = gyro_bw;
+    c.accel_bandwidth_hz = accel_bw;
+    return c;
+  }
+  // The set-up that start() waits for, again without waiting: after the
+  // firmware restarted, or (bandwidths only) after a retune. The acks are
+  // skipped by the reads that follow; a refusal is counted.
+  void send_now(uart::Command c) {
+    c.seq = ++command_seq;
+    send(c);
   }
 
   // Sends a command and waits for its ack, sample frames going by meanwhile.
@@ -189,7 +215,8 @@ void SerialSource::start() {
   m.fd = m.port.native_handle();
   m.period_ns = static_cast<std::uint64_t>(1e9 / m.cfg.rate_hz);
   m.command(m.rate_command(), "set its rate");
-  m.command(m.raw_mode_command(), "send raw samples");
+  if (m.firmware_fusion) m.command(m.bandwidth_command(), "set its filter bandwidths");
+  m.command(m.mode_command(), m.firmware_fusion ? "send raw samples and its fused output" : "send raw samples");
   // What came before the acks is stale by the time the cycle starts: the
   // first sample is the next frame.
   ::tcflush(m.fd, TCIFLUSH);
@@ -206,6 +233,8 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   const std::uint64_t deadline = drv::monotonic_ns() + 3 * m.period_ns;
   uart::FrameReader::Got g = uart::FrameReader::Got::nothing;
   while ((g = m.next_frame(deadline)) == uart::FrameReader::Got::ack || g == uart::FrameReader::Got::command) {
+    if (g == uart::FrameReader::Got::ack && m.reader.ack().status != uart::AckStatus::ok)
+      m.refused.fetch_add(1, std::memory_order_relaxed);
   }
   const std::uint64_t t = drv::monotonic_ns();
   start_ns = end_ns = static_cast<std::int64_t>(t);
@@ -228,17 +257,19 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     // skipped by the reads that follow.
     m.restarts.fetch_add(1, std::memory_order_relaxed);
     m.firmware_restarted();
-    uart::Command c = m.rate_command();
-    c.seq = ++m.command_seq;
-    m.send(c);
-    c = m.raw_mode_command();
-    c.seq = ++m.command_seq;
-    m.send(c);
+    m.send_now(m.rate_command());
+    if (m.firmware_fusion) m.send_now(m.bandwidth_command());
+    m.send_now(m.mode_command());
   } else if (m.have_seq && gap != 0) {
     m.seq_gaps.fetch_add(gap, std::memory_order_relaxed);
   }
   m.next_seq = static_cast<std::uint16_t>(f.seq + 1);
   m.have_seq = true;
+  m.have_fused = f.has_fused;
+  if (f.has_fused) {
+    m.fused = f.fused;
+    m.fused_used = f.used;
+  }
   bool any = false;
   for (int i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
@@ -261,6 +292,32 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     any = true;
   }
   return any;
+}
+
+bool SerialSource::device_fused(fusion::FusedSample& out) {
+  Impl& m = *impl_;
+  if (!m.firmware_fusion) return false;
+  // The firmware's `used` is by bus; the daemon's by sensor index.
+  std::uint32_t used = 0;
+  if (m.have_fused)
+    for (std::size_t k = 0; k < m.cfg.sensors.size(); ++k)
+      if (m.fused_used >> m.cfg.sensors[k].bus & 1U) used |= 1U << k;
+  for (int c = 0; c < fusion::kChannels; ++c) {
+    out.channel(c) = static_cast<fusion::Real>(m.fused[static_cast<std::size_t>(c)]);
+    out.used_per_channel[static_cast<std::size_t>(c)] = used;
+  }
+  // A frame without the fused block (the firmware not yet set up again after
+  // a restart): no output this sample rather than the daemon's own.
+  out.used = used;
+  out.valid = used ? fusion::kAllChannels : 0;
+  return true;
+}
+
+void SerialSource::retune(fusion::SensorType type, fusion::FilterTuning tuning) {
+  Impl& m = *impl_;
+  if (!m.firmware_fusion || tuning.by != fusion::FilterTuning::By::Bandwidth) return;
+  (type == fusion::SensorType::Gyro ? m.gyro_bw : m.accel_bw) = static_cast<float>(tuning.value);
+  m.send_now(m.bandwidth_command());
 }
 
 void SerialSource::interrupt() { impl_->interrupted.store(true, std::memory_order_relaxed); }
@@ -289,7 +346,8 @@ std::vector<std::pair<const char*, std::uint64_t>> SerialSource::link_counters()
           {"malformed", m.malformed.load(std::memory_order_relaxed)},
           {"lost_frames", m.seq_gaps.load(std::memory_order_relaxed)},
           {"restarts", m.restarts.load(std::memory_order_relaxed)},
-          {"read_errors", m.read_errors.load(std::memory_order_relaxed)}};
+          {"read_errors", m.read_errors.load(std::memory_order_relaxed)},
+          {"refused_commands", m.refused.load(std::memory_order_relaxed)}};
 }
 
 }  // namespace imufuse::daemon

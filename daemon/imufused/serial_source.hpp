@@ -3,7 +3,10 @@
 // acquisition.serial.baud). start() sets the firmware's rate and raw mode and
 // waits for its acks; every read() is then the next sample frame, decoded
 // with the datasheet scales into the normal pipeline, so config, fusion,
-// health, socket and mirror work as on any backend. Frames arrive at the
+// health, socket and mirror work as on any backend. With
+// acquisition.serial.fusion = "firmware" the firmware fuses too (raw and
+// fused mode, the config's bandwidths, retuned by `set`) and device_fused()
+// publishes its output in place of the daemon's. Frames arrive at the
 // firmware's rate: the source paces the cycle. A corrupted frame is counted
 // (CRC, COBS, over-long, malformed) and the reader is back in step at the
 // next delimiter; a lost one shows as a gap in the frames' seq, counted too.
@@ -31,6 +34,8 @@ class SerialSource final : public AcquisitionSource {
   void start() override;
   bool read(fusion::ArraySample& out, std::int64_t& start_ns, std::int64_t& end_ns) override;
   bool paces_itself() const override { return true; }
+  bool device_fused(fusion::FusedSample& out) override;
+  void retune(fusion::SensorType type, fusion::FilterTuning tuning) override;
   void interrupt() override;
   const std::vector<SensorInfo>& sensors() const override;
   drivers::MpuCounters counters(int sensor) const override;

@@ -64,10 +64,13 @@ class FirmwareSim {
   std::string pty_;
 };
 
-std::string config_for(const std::string& device) {
-  std::string c = "[acquisition]\nbackend = \"serial\"\n[acquisition.serial]\ndevice = \"" + device + "\"\n";
+// `serial_extra` goes into [acquisition.serial], `sensor_extra` into every [[sensor]].
+std::string config_for(const std::string& device, const std::string& serial_extra = "",
+                       const std::string& sensor_extra = "") {
+  std::string c = "[acquisition]\nbackend = \"serial\"\n[acquisition.serial]\ndevice = \"" + device + "\"\n" +
+                  serial_extra;
   for (int i = 0; i < 4; ++i) {
-    c += "[[sensor]]\nbus = " + std::to_string(i) + "\nmodel = \"mpu9150\"\n";
+    c += "[[sensor]]\nbus = " + std::to_string(i) + "\nmodel = \"mpu9150\"\n" + sensor_extra;
     if (i == 0) c += "magnetometer = true\n";
     c += "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n";
   }
@@ -200,6 +203,52 @@ TEST(SerialBackend, TheFirmwaresDriverCountersAreInStatusAcrossItsRestarts) {
   const json after = status_of(*p);
   EXPECT_EQ(after["link"]["restarts"], 1) << after.dump();
   EXPECT_GT(nack(after), nack(before)) << "the first run's count is kept\n" << after.dump();
+}
+
+// fusion = "firmware": the chip's own fusion is what clients get, while the
+// raw samples still go through the daemon's calibration. The config's
+// 1 m/s^2 accel bias on every sensor tells the two apart: the daemon's own
+// fusion would say 8.8 m/s^2, the uncalibrated chip says 1 g.
+TEST(SerialBackend, TheFirmwaresOwnFusionIsPassedThrough) {
+  FirmwareSim fw({});
+  TempDir d;
+  imufuse::test::write_file(d.path("serial.conf"),
+                            config_for(fw.pty(), "fusion = \"firmware\"\n", "accel_bias = [0, 0, 1]\n"));
+  DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("serial.conf")}, d.dir().string());
+  TestClient c(p.socket_path());
+  ASSERT_TRUE(c.line_of("VERSION")) << p.log();
+  c.send("{\"cmd\":\"watch\",\"raw\":true}\n");
+  ASSERT_TRUE(c.line_of("WATCH"));
+  for (int k = 0; k < 100; ++k) {
+    const auto l = c.line_of("IMU", 5000ms);
+    ASSERT_TRUE(l) << p.log();
+    const json j = json::parse(*l);
+    EXPECT_EQ(j["used"], 15) << *l;
+    EXPECT_NEAR(j["accel"][2].get<double>(), 9.80665, 0.05) << "the firmware's fusion, uncalibrated\n" << *l;
+    EXPECT_NEAR(j["raw"][1]["accel"][2].get<double>(), 8.80665, 0.1) << "the daemon's calibration\n" << *l;
+  }
+  // A retune goes to the firmware too, which takes it.
+  TestClient admin(p.socket_path());
+  ASSERT_TRUE(admin.line_of("VERSION"));
+  admin.send("{\"cmd\":\"set\",\"accel_bandwidth\":2}\n");
+  ASSERT_TRUE(admin.line_of("SET", 5000ms)) << p.log();
+  EXPECT_TRUE(c.line_of("IMU", 5000ms));
+  std::this_thread::sleep_for(300ms);
+  const json s = status_of(p);
+  EXPECT_EQ(s["link"]["refused_commands"], 0) << s.dump();
+}
+
+// The firmware's filters take a bandwidth, and it has no plain average.
+TEST(SerialBackend, FirmwareFusionRefusesWhatTheFirmwareCannotRun) {
+  TempDir d;
+  for (const char* fusion : {"[fusion]\nmethod = \"average\"\n", "[fusion]\ngyro_process_noise = 1e-6\n"}) {
+    imufuse::test::write_file(d.path("serial.conf"), config_for("/dev/null", "fusion = \"firmware\"\n") + fusion);
+    DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("serial.conf")}, d.dir().string(), {}, true, false);
+    const auto status = p.wait(15s);
+    ASSERT_TRUE(status.has_value());
+    EXPECT_NE(*status, 0);
+    EXPECT_NE(p.log().find("acquisition.serial.fusion: \"firmware\""), std::string::npos) << p.log();
+  }
 }
 
 TEST(SerialBackend, ADeviceThatDoesNotAnswerIsOneClearLine) {
