@@ -62,6 +62,10 @@ if(IMUFUSE_PORTABLE_ONLY)
   return()
 endif()
 
+# CMake 3.30 and later (Debian 13) find Boost through its own BoostConfig.cmake.
+if(POLICY CMP0167)
+  cmake_policy(SET CMP0167 NEW)
+endif()
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(PkgConfig REQUIRED)
 # The plot of `imufuse allan --plot`: FreeType for the PNG text, libpng to write it (no X11).

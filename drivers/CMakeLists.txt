@@ -31,8 +31,20 @@ pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 find_package(Threads REQUIRED)
 file(GLOB IMUFUSE_DRIVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM IMUFUSE_DRIVER_SOURCES ${IMUFUSE_DRIVERS_CORE_SOURCES})
+# One line port per libgpiod API, behind the same GpiodLinePort: the 1.6 API
+# (Debian 12, libgpiod2) or the 2.x API (Debian 13, libgpiod3), by the
+# version pkg-config reports.
+if(GPIOD_VERSION VERSION_GREATER_EQUAL 2)
+  set(IMUFUSE_GPIOD_API 2)
+else()
+  set(IMUFUSE_GPIOD_API 1)
+endif()
+set(IMUFUSE_GPIOD_API ${IMUFUSE_GPIOD_API} PARENT_SCOPE)
+message(STATUS "libgpiod ${GPIOD_VERSION}: the line port on its v${IMUFUSE_GPIOD_API} API")
+list(FILTER IMUFUSE_DRIVER_SOURCES EXCLUDE REGEX "/gpiod_v[0-9]_line_port\\.cpp$")
+list(APPEND IMUFUSE_DRIVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/gpiod_v${IMUFUSE_GPIOD_API}_line_port.cpp)
 add_library(imufuse_drivers STATIC ${IMUFUSE_DRIVER_SOURCES})
-# libgpiod is private: only src/gpiod_line_port.cpp includes gpiod.h.
+# libgpiod is private: only src/gpiod_v*_line_port.cpp include gpiod.h.
 target_link_libraries(imufuse_drivers PRIVATE PkgConfig::GPIOD PUBLIC imufuse_drivers_core Threads::Threads)
 set_target_properties(imufuse_drivers PROPERTIES POSITION_INDEPENDENT_CODE ON)
 imufuse_warnings(imufuse_drivers)

@@ -1,16 +1,22 @@
 #!/bin/sh
 # Installs every package needed to build and test imufuse on Debian 12.
-# qemu-system-x86 … gcc-12 are for the guest of the real-kernel tests (tests/vm/):
-# qemu, the guest's busybox, and what builds its two out-of-tree modules against
-# the kernel headers that tests/vm/build-guest.sh downloads into the build tree;
-# clang and its runtime build the libFuzzer targets (tests/fuzz/); debootstrap
-# and systemd-container make and boot the container of packaging.debs.nspawn;
-# gcc-arm-none-eabi and its newlib and libstdc++ build the portable cores and the
-# LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3.
-# Idempotent: prints nothing and touches nothing when all are present.
+#   install-deps.sh          installs what is missing (idempotent: prints
+#                            nothing and touches nothing when all are present)
+#   install-deps.sh --build  prints the part that builds and tests the tree
+#                            itself, the same on Debian 12 and 13 (the Debian
+#                            13 tree of tests/debian/trixie_test.sh is made
+#                            with it)
+# The rest is for the host only: qemu-system-x86 … gcc-12 are for the guest
+# of the real-kernel tests (tests/vm/): qemu, the guest's busybox, and what
+# builds its two out-of-tree modules against the kernel headers that
+# tests/vm/build-guest.sh downloads into the build tree; clang and its runtime
+# build the libFuzzer targets (tests/fuzz/); debootstrap and systemd-container
+# make and boot the containers of packaging.debs.nspawn and of the Debian 13
+# build; gcc-arm-none-eabi and its newlib and libstdc++ build the portable
+# cores and the LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3.
 set -eu
 
-PACKAGES="
+BUILD_PACKAGES="
   cmake g++ make pkg-config git
   libeigen3-dev
   libboost-dev libboost-program-options-dev
@@ -20,11 +26,18 @@ PACKAGES="
   libfreetype-dev libpng-dev fonts-dejavu-core
   sigrok-cli
   debhelper dpkg-dev build-essential fakeroot lintian systemd man-db
+"
+HOST_PACKAGES="
   qemu-system-x86 busybox-static cpio xz-utils kmod patch gcc-12
   clang libclang-rt-dev
   debootstrap systemd-container
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
 "
+if [ "${1:-}" = --build ]; then
+  echo $BUILD_PACKAGES
+  exit 0
+fi
+PACKAGES="$BUILD_PACKAGES $HOST_PACKAGES"
 
 missing=""
 for p in $PACKAGES; do

@@ -47,6 +47,29 @@ if(NOT IMUFUSE_CONFDIR STREQUAL "/etc/imufuse")
 endif()
 file(READ ${_imufuse_root}/systemd/imufused.service _imufuse_service)
 string(REPLACE "ExecStart=/usr/sbin/imufused" "ExecStart=${_imufuse_exec}" _imufuse_service "${_imufuse_service}")
+# systemd 253 and later (Debian 13) reload a Type=notify-reload service
+# themselves: SIGHUP, then they wait for the daemon's RELOADING=1 and READY=1,
+# which it sends. Older ones (Debian 12) run the unit's ExecReload. AUTO asks
+# systemd.pc (package systemd-dev on Debian 13); without it, Type=notify,
+# which every systemd runs.
+set(IMUFUSE_NOTIFY_RELOAD AUTO CACHE STRING "Type=notify-reload in imufused.service: ON, OFF or AUTO (systemd >= 253)")
+set(_imufuse_notify_reload ${IMUFUSE_NOTIFY_RELOAD})
+if(_imufuse_notify_reload STREQUAL "AUTO")
+  set(_imufuse_notify_reload OFF)
+  if(PKG_CONFIG_FOUND)
+    pkg_check_modules(_IMUFUSE_SYSTEMD QUIET systemd)
+    if(_IMUFUSE_SYSTEMD_FOUND AND _IMUFUSE_SYSTEMD_VERSION VERSION_GREATER_EQUAL 253)
+      set(_imufuse_notify_reload ON)
+    endif()
+  endif()
+endif()
+if(_imufuse_notify_reload)
+  string(REGEX REPLACE "\nType=notify\n" "\nType=notify-reload\n" _imufuse_service "${_imufuse_service}")
+  string(REGEX REPLACE "\n# The shell's own kill:[^\n]*\nExecReload=[^\n]*\n" "\n" _imufuse_service "${_imufuse_service}")
+  message(STATUS "imufused.service: Type=notify-reload (systemd ${_IMUFUSE_SYSTEMD_VERSION})")
+else()
+  message(STATUS "imufused.service: Type=notify with ExecReload")
+endif()
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/packaging/imufused.service CONTENT "${_imufuse_service}" @ONLY)
 set_property(DIRECTORY ${CMAKE_SOURCE_DIR} APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
              ${_imufuse_root}/systemd/imufused.service)

@@ -7,7 +7,9 @@
 #      then the LPC1768 firmware itself, held to its flash and RAM budget;
 #   2. the main build (Release, the build type most users pick; the sanitizer builds below
 #      are Debug and RelWithDebInfo) and every ctest test but the soak, then the 3-minute
-#      soak alone (label soak: it should not share the CPUs);
+#      soak alone (label soak: it should not share the CPUs); then the same source built
+#      and its unit, driver and integration tests and packages run on Debian 13, in a
+#      container on a cached trixie tree (tests/debian/trixie_test.sh);
 #   3. an ASan+UBSan build running the unit, integration and driver tests;
 #   4. a TSan build running the daemon, client and driver tests (the threaded code);
 #   5. the libFuzzer targets (clang), each for FUZZ_SECONDS (default 60).
@@ -46,6 +48,9 @@ ctest --test-dir "$root/main" --output-on-failure -j "$jobs" -LE soak
 
 step "soak (3 minutes, alone)"
 ctest --test-dir "$root/main" --output-on-failure -L soak
+
+step "Debian 13 (trixie, in a container): build, unit, driver and integration tests, packages"
+IMUFUSE_VM_CACHE="$(cd "$root/main" && pwd)/tests/vm/cache" bash tests/debian/trixie_test.sh "$root/trixie"
 
 if [ "$sanitizers" = 1 ]; then
   test_targets="imufuse_unit_tests imufuse_integration_tests imufuse_driver_tests imufuse imufused"

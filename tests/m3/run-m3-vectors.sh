@@ -27,6 +27,7 @@ fi
 # fusion/real.hpp): soft double, the host's, and float, the firmware's.
 # The double build must agree with the host to 1e-9, the float one to a
 # float's precision after a few hundred samples (1e-5).
+mkdir -p "$dir"
 "$host" >"$dir/host.out" || { echo "m3.vectors: the host build of the vectors failed ($?)" >&2; exit 1; }
 run_m3() {  # NAME TOLERANCE CMAKE-OPTION...
   local b="$dir/$1" tol=$2

@@ -4,18 +4,21 @@
 #     nspawn_test.sh DEB_DIR SOURCE_DIR
 #
 # `systemd-nspawn --keep-unit --register=no --boot` on an overlay of the
-# cached bookworm minbase tree (nspawn_root.sh), driven from outside with
+# cached minbase tree (nspawn_root.sh) of IMUFUSE_NSPAWN_SUITE (bookworm by
+# default; trixie_test.sh runs it on trixie), driven from outside with
 # `nsenter -t INIT -a` (INIT: the container's systemd, the child of
 # systemd-nspawn). In it, as root unless said:
 #   install   dpkg -i imufused and imufuse-tools: the user and groups, the socket
 #             enabled and listening, the service enabled and not started
 #   1 socket activation: a connection (`imufuse status`) starts the service; it
-#             is active (READY=1, Type=notify) with a STATUS=; the sandbox
+#             is active (READY=1, Type=notify, or notify-reload where the
+#             package was built for systemd >= 253) with a STATUS=; the sandbox
 #             (user imufuse, groups gpio and i2c, no capabilities, no new
 #             privileges, the unit's seccomp filter on top of nspawn's)
 #   2 clients: `imufuse status` as a user outside imufuse-admin; `imufuse set`
 #             refused for that user (exit 77), accepted for a member and root
-#   3 reload: `systemctl reload` succeeds on minbase (no /bin/kill there), same
+#   3 reload: `systemctl reload` succeeds on minbase (no /bin/kill there; with
+#             Type=notify-reload systemd signals the daemon itself), same
 #             MainPID, the daemon logged it and applied the edited bandwidth
 #   4 watchdog: the daemon SIGSTOPped is killed (SIGABRT, result watchdog)
 #             within WatchdogSec + margin and restarted

@@ -4,7 +4,15 @@
 # inv_mpu6050 modules, and two modules built here out of tree (gpio-sim, which
 # Debian does not build, and imufuse_i2c_stub, which speaks plain I2C).
 #
-#   build-guest.sh OUT_DIR BINARY...
+#   build-guest.sh OUT_DIR BINARY... [--from ROOT NAME BINARY...]
+#
+# After --from, the BINARYs were built in another Debian tree ROOT (the
+# trixie tree of tests/debian/trixie_test.sh): they go to /imufuse/NAME/bin
+# with the libraries ROOT's own dynamic loader lists for them, and its
+# loader, in /imufuse/NAME/lib, beside this host's and never mixed with
+# them; /imufuse/bin/NAME-BINARY runs one through that loader.
+# IMUFUSE_VM_GUEST names OUT_DIR's guest directory (default "guest"), so that
+# such a guest does not replace the host's.
 #
 # OUT_DIR/kernel-<abi>_<version>/ caches the kernel and its modules, keyed on
 # the exact package version: a new kernel in the archive builds a new one, a
@@ -150,11 +158,23 @@ build_base() {
 [ -f "$base" ] || build_base
 
 # --- this build's binaries and their libraries --------------------------------------
-guest=$out/guest
+guest=$out/${IMUFUSE_VM_GUEST:-guest}
 rm -rf "$guest.partial"
 mkdir -p "$guest.partial/bin-root/imufuse/bin"
 bins=$guest.partial/bin-root
-for b in "$@"; do
+host_bins=() from_root="" from_name="" from_bins=()
+while [ $# -gt 0 ]; do
+  if [ "$1" = --from ]; then
+    [ $# -ge 3 ] || die "--from needs ROOT NAME BINARY..."
+    from_root=$2 from_name=$3
+    shift 3
+    from_bins=("$@")
+    break
+  fi
+  host_bins+=("$1")
+  shift
+done
+for b in "${host_bins[@]}"; do
   [ -x "$b" ] || die "$b is not an executable (build it first)"
   strip --strip-debug -o "$bins/imufuse/bin/$(basename "$b")" "$b"
   ldd "$b" | sed -n 's/.*=> \(\/[^ ]*\).*/\1/p; s/^\s*\(\/[^ ]*\) (.*/\1/p' | while read -r lib; do
@@ -163,6 +183,26 @@ for b in "$@"; do
     [ -f "$bins$lib" ] || cp "$real" "$bins$lib"
   done
 done
+if [ -n "$from_root" ]; then
+  loader=$from_root/lib64/ld-linux-x86-64.so.2
+  libpath=$from_root/usr/lib/x86_64-linux-gnu:$from_root/lib/x86_64-linux-gnu
+  [ -x "$loader" ] || die "no dynamic loader in $from_root"
+  fdir=$bins/imufuse/$from_name
+  mkdir -p "$fdir/bin" "$fdir/lib"
+  cp "$(readlink -f "$loader")" "$fdir/lib/ld-linux-x86-64.so.2"
+  for b in "${from_bins[@]}"; do
+    [ -x "$b" ] || die "$b is not an executable (build it first)"
+    name=$(basename "$b")
+    strip --strip-debug -o "$fdir/bin/$name" "$b"
+    # ROOT's loader resolves the libraries in ROOT, as the binary will see them.
+    "$loader" --library-path "$libpath" --list "$b" | sed -n 's/.*=> \(\/[^ ]*\).*/\1/p' | while read -r lib; do
+      [ -f "$fdir/lib/$(basename "$lib")" ] || cp "$(readlink -f "$lib")" "$fdir/lib/$(basename "$lib")"
+    done
+    printf '#!/bin/sh\nexec /imufuse/%s/lib/ld-linux-x86-64.so.2 --library-path /imufuse/%s/lib /imufuse/%s/bin/%s "$@"\n' \
+      "$from_name" "$from_name" "$from_name" "$name" >"$bins/imufuse/bin/$from_name-$name"
+    chmod +x "$bins/imufuse/bin/$from_name-$name"
+  done
+fi
 # The project's own files the tests read in the guest.
 mkdir -p "$bins/imufuse/etc"
 cp "$here/../../etc/imufused.conf" "$bins/imufuse/etc/"

@@ -4,6 +4,8 @@
 # leaves through isa-debug-exit, so run-guest.sh gets the result from both
 # qemu's exit status and the console. Kernel command line:
 #   imufuse.filter=GTEST_FILTER   which tests (default: all)
+#   imufuse.run=PROGRAM           which test program (default imufuse_vm_tests;
+#                                 trixie-imufuse_vm_tests: the Debian 13 build)
 /bin/busybox --install -s /bin
 export PATH=/imufuse/bin:/bin HOME=/tmp IMUFUSE_VM=1 IMUFUSE_BIN_DIR=/imufuse/bin
 mount -t proc proc /proc
@@ -21,9 +23,11 @@ modprobe i2c-dev
 ip link set lo up 2>/dev/null
 
 filter='*'
+run=imufuse_vm_tests
 for word in $(cat /proc/cmdline); do
   case $word in
     imufuse.filter=*) filter=${word#imufuse.filter=} ;;
+    imufuse.run=*) run=${word#imufuse.run=} ;;
   esac
 done
 
@@ -35,8 +39,8 @@ leave() {
 }
 
 cd /tmp || leave 17
-echo "IMUFUSE-VM-BEGIN $(uname -r) filter=$filter"
-imufuse_vm_tests --gtest_filter="$filter" --gtest_color=no
+echo "IMUFUSE-VM-BEGIN $(uname -r) run=$run filter=$filter"
+"$run" --gtest_filter="$filter" --gtest_color=no
 rc=$?
 echo "IMUFUSE-VM-END rc=$rc"
 if [ "$rc" = 0 ]; then leave 16; else leave 17; fi

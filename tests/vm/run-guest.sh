@@ -1,6 +1,7 @@
 #!/bin/bash
 # Boots the guest that build-guest.sh made and runs one group of the guest
-# tests in it: run-guest.sh GUEST_DIR GTEST_FILTER [SECONDS].
+# tests in it: run-guest.sh GUEST_DIR GTEST_FILTER [SECONDS]. IMUFUSE_VM_RUN
+# names another test program in the guest (trixie-imufuse_vm_tests).
 #
 # Passes only when qemu leaves through isa-debug-exit with the "passed" code
 # AND the console shows the result line with rc=0: a test failure, a kernel
@@ -51,7 +52,7 @@ timeout --foreground -k 5 "$seconds" "$qemu" -accel "$accel" -cpu "$cpu" -smp 2 
   -nodefaults -nographic -no-reboot -serial stdio \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 -device pvpanic-pci -action panic=exit-failure \
   -kernel "$guest/vmlinux" -initrd "$guest/initrd" \
-  -append "console=ttyS0 loglevel=4 panic=-1 oops=panic imufuse.filter=$filter" </dev/null 2>&1 | tee "$log"
+  -append "console=ttyS0 loglevel=4 panic=-1 oops=panic imufuse.filter=$filter imufuse.run=${IMUFUSE_VM_RUN:-imufuse_vm_tests}" </dev/null 2>&1 | tee "$log"
 status=${PIPESTATUS[0]}
 elapsed=$(( $(date +%s) - start ))
 

@@ -30,6 +30,7 @@
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/mpu_sample.hpp"
+#include "ioctl_count.hpp"
 #include "temp_dir.hpp"
 
 namespace imufuse::vmtest {
@@ -255,6 +256,41 @@ TEST_F(BitBang, BusWithoutSlaveIsNackWhileOthersComplete) {
     EXPECT_TRUE(bytes_match(burst, b, sample_bytes(b, 0))) << "bus " << b;
   }
   expect_lockstep(res);
+}
+
+// Each line operation is one ioctl over every line (issue 15), on the
+// libgpiod API this build has, counted by the kernel, and a bit costs the
+// same line operations on one bus as on four. The samples the engine takes
+// while a slave stretches the clock (these slaves stretch nearly every bit:
+// they answer through gpio-sim's sysfs) are the slaves' cost, not the
+// engine's, and are left out of the per-bit figure.
+TEST_F(BitBang, EachLineOperationIsOneIoctlWhateverTheNumberOfBuses) {
+  ASSERT_NO_FATAL_FAILURE(start(kAll));
+  std::array<Transfer, kBuses> res{};
+  wake(kAll, res);
+  double per_bit[2] = {};
+  const std::uint32_t masks[2] = {0x1, kAll};
+  for (int k = 0; k < 2; ++k) {
+    std::array<std::uint8_t, kBuses * mpu::kSampleBytes> burst{};
+    const auto& st = engine_->stats();
+    vmtest::IoctlCount count;
+    ASSERT_TRUE(count.start()) << count.error();
+    const std::uint64_t calls0 = port_.calls(), bits0 = st.bits, polls0 = st.stretch_polls;
+    engine_->read_registers(masks[k], mpu::kAddress, mpu::reg::ACCEL_XOUT_H, mpu::kSampleBytes, burst, res);
+    const long ioctls = count.stop();
+    const std::uint64_t calls = port_.calls() - calls0, bits = st.bits - bits0, polls = st.stretch_polls - polls0;
+    ASSERT_GE(ioctls, 0) << count.error();
+    EXPECT_EQ(res[0].status, BusStatus::ok) << drivers::bus_status_name(res[0].status);
+    EXPECT_EQ(static_cast<std::uint64_t>(ioctls), calls) << "one ioctl a line operation, buses " << masks[k];
+    ASSERT_GT(bits, 0U);
+    per_bit[k] = static_cast<double>(calls - polls) / static_cast<double>(bits);
+    std::printf("[ ioctls   ] buses 0x%x: %ld ioctls = %llu line operations, %llu of them stretch polls; "
+                "%llu bits: %.3f a bit\n",
+                masks[k], ioctls, static_cast<unsigned long long>(calls), static_cast<unsigned long long>(polls),
+                static_cast<unsigned long long>(bits), per_bit[k]);
+  }
+  EXPECT_LE(per_bit[0], 4.0);
+  EXPECT_DOUBLE_EQ(per_bit[0], per_bit[1]) << "four buses cost what one does";
 }
 
 TEST_F(BitBang, WriteRegisterThenReadItBackThroughTheWire) {

@@ -30,6 +30,7 @@ struct BitBangStats {
   std::uint64_t bits = 0;         // SCL clocks inside transactions (data + ACK bits)
   std::uint64_t bit_time_ns = 0;  // time those clocks took, SCL fall to SCL fall
   std::uint64_t stretches = 0;    // bits on which some device stretched SCL
+  std::uint64_t stretch_polls = 0;  // line samples taken while waiting for a stretched SCL
   std::uint64_t stretch_timeouts = 0;
   std::uint64_t recoveries = 0;
 
@@ -281,6 +282,7 @@ class BitBangEngine {
         break;
       }
       port_.wait_until_ns(port_.now_ns() + timing_.stretch_poll_ns);
+      ++stats_.stretch_polls;
       if (!sample(seen)) return;
       held = scl_low_buses(seen);
     }

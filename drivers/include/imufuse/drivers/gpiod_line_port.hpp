@@ -1,9 +1,11 @@
-// The line port on a Linux GPIO chip through libgpiod 1.6 (the v1 API).
-// All SCL and SDA lines are requested in one bulk as open-drain outputs
-// (bias pull-up when asked), so set_scl, set_sda and sample are each one
-// GPIOHANDLE ioctl whatever the number of buses. The optional INT lines are a
-// second bulk of edge events whose kernel timestamps are CLOCK_MONOTONIC
-// (Linux >= 5.7). libgpiod stays inside gpiod_line_port.cpp.
+// The line port on a Linux GPIO chip through libgpiod: the 1.6 API
+// (gpiod_v1_line_port.cpp) or the 2.x API (gpiod_v2_line_port.cpp), one of
+// them built by the version CMake finds, with the same behaviour.
+// All SCL and SDA lines are requested in one bulk (one line request on v2)
+// as open-drain outputs (bias pull-up when asked), so set_scl, set_sda and
+// sample are each one ioctl whatever the number of buses. The optional INT
+// lines are a second request of edge events whose kernel timestamps are
+// CLOCK_MONOTONIC (Linux >= 5.7). libgpiod stays inside those two files.
 //
 // Reading an open-drain output returns the pad level on controllers whose
 // get() reads the input register and under gpiolib's open-drain emulation
