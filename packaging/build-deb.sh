@@ -28,7 +28,15 @@ if [ "${version%%-*}" != "$project_version" ]; then
   exit 65
 fi
 
-work=$(mktemp -d "${TMPDIR:-/tmp}/imufuse-deb.XXXXXX")
+# IMUFUSE_DEB_WORK: a fixed, empty work directory instead of a fresh one, so
+# that the compiler sees the same paths every run (the Debian 13 run's
+# ccache, tests/debian/trixie_test.sh, in a container whose /tmp is its own).
+if [ -n "${IMUFUSE_DEB_WORK:-}" ]; then
+  work=$IMUFUSE_DEB_WORK
+  rm -rf "$work" && mkdir -p "$work"
+else
+  work=$(mktemp -d "${TMPDIR:-/tmp}/imufuse-deb.XXXXXX")
+fi
 trap 'rm -rf "$work"' EXIT
 src=$work/imufuse-$version
 mkdir "$src"

@@ -39,9 +39,10 @@ skip() {
   exit 77
 }
 
-# systemd.pc is in systemd-dev on Debian 13 (in systemd itself on 12).
+# systemd.pc is in systemd-dev on Debian 13 (in systemd itself on 12);
+# ccache keeps the compilations of earlier runs (below).
 # shellcheck disable=SC2046
-tree=$(bash "$src/tests/debian/debian_root.sh" trixie $(sh "$src/packaging/install-deps.sh" --build) systemd-dev)
+tree=$(bash "$src/tests/debian/debian_root.sh" trixie $(sh "$src/packaging/install-deps.sh" --build) systemd-dev ccache)
 case $? in
   0) ;;
   77) skip "the trixie tree cannot be built here (above)" ;;
@@ -50,9 +51,16 @@ esac
 command -v systemd-nspawn >/dev/null || skip "no systemd-nspawn (packaging/install-deps.sh installs systemd-container)"
 
 # What runs in the container. Its /tmp is its own; the build tree and the
-# .debs are OUT_DIR's.
+# .debs are OUT_DIR's. Every compilation goes through ccache, its cache kept
+# beside the tree (2 GB at most): a warm run, from any clone, recompiles
+# only what changed. (Its objects' debug info may name another run's
+# directories: these builds are tested, never shipped.)
+ccache_dir=$(dirname "$tree")/ccache-trixie
+mkdir -p "$ccache_dir"
 cat > "$out/run.sh" <<EOF
 set -eu
+export CCACHE_DIR=/ccache CCACHE_MAXSIZE=2G CCACHE_NOHASHDIR=1
+export CMAKE_C_COMPILER_LAUNCHER=ccache CMAKE_CXX_COMPILER_LAUNCHER=ccache
 cd /build
 start=\$(date +%s)
 step() { printf '\n== trixie: %s (%ds)\n' "\$*" "\$(( \$(date +%s) - start ))"; }
@@ -65,7 +73,7 @@ step "unit, driver and integration tests"
 ctest --test-dir /build/main --output-on-failure -j $jobs -L 'unit|drivers|integration'
 step "packages"
 git config --global --add safe.directory /src
-JOBS=$jobs bash /src/packaging/build-deb.sh /build/debs
+JOBS=$jobs IMUFUSE_DEB_WORK=/tmp/imufuse-deb bash /src/packaging/build-deb.sh /build/debs
 depends=\$(dpkg-deb -f /build/debs/imufused_*_amd64.deb Depends)
 echo "imufused Depends: \$depends"
 case "\$depends" in
@@ -76,12 +84,12 @@ esac
 dpkg-deb --fsys-tarfile /build/debs/imufused_*_amd64.deb | tar -xO ./usr/lib/systemd/system/imufused.service |
   grep -qx 'Type=notify-reload' || { echo "trixie: FAIL: no usr/lib/systemd/system/imufused.service with Type=notify-reload"; exit 1; }
 echo "imufused.service: /usr/lib/systemd/system, Type=notify-reload"
-step "done"
+step "done; ccache: \$(ccache --print-stats 2>/dev/null | awk -F'\t' '\$1 == "direct_cache_hit" || \$1 == "preprocessed_cache_hit" { h += \$2 } \$1 == "cache_miss" { m = \$2 } END { printf "%d hits, %d misses", h, m }')"
 EOF
 
 say "building and testing in $tree (overlay), output in $out"
 systemd-nspawn --quiet --register=no --keep-unit --volatile=overlay -D "$tree" \
-  --bind-ro="$src":/src --bind="$out":/build --setenv=CI="${CI:-}" --pipe \
+  --bind-ro="$src":/src --bind="$out":/build --bind="$ccache_dir":/ccache --setenv=CI="${CI:-}" --pipe \
   /bin/bash /build/run.sh
 status=$?
 [ $status -eq 0 ] || { say "FAILED in the container (exit $status)"; exit $status; }
