@@ -190,17 +190,18 @@ TEST(FirmwareLoop, FusedModeSendsTheOnChipFusionWithOrWithoutTheSensors) {
   EXPECT_NEAR(last.fused[4], 0.0f, 0.1f);
   EXPECT_NEAR(last.fused[5], 9.80665f, 0.1f);
 
-  // Fused only: no sensor records, a third of the bytes.
+  // Fused only: no sensor records, 39 bytes on the wire instead of 127.
   rig.link.send({3, uart::Op::mode, 0, 0, 0, uart::kModeFused});
   rig.loop.poll();
-  rig.ticks(1);
-  const std::size_t both = uart::kHeaderBytes + 4 * uart::kSensorBytes + uart::kFusedBytes;
+  rig.ticks(1);  // the 201st tick: its counters frame goes too
   rig.read_back();
   EXPECT_EQ(rig.acks.back().status, uart::AckStatus::ok);
+  rig.ticks(1);
+  EXPECT_EQ(rig.link.sent.size(), 39U) << "one fused-only frame";
+  rig.read_back();
   EXPECT_EQ(frames.back().n, 0);
   EXPECT_TRUE(frames.back().has_fused);
   EXPECT_NEAR(frames.back().fused[5], 9.80665f, 0.1f) << "the filter kept its state across the mode change";
-  EXPECT_LT(uart::kHeaderBytes + uart::kFusedBytes, both / 3);
 }
 
 TEST(FirmwareLoop, InFusedModeTheRateAndTheBandwidthsMustFitEachOther) {
