@@ -291,6 +291,15 @@ void encode_sample_json(const fusion::FusedSample& s, const fusion::ArraySample*
   put_double(s.temp, out);
   out += ",\"used\":";
   put_int(s.used, out);
+  // The filter's posterior variance per axis (protocol 1.5): what ROS 2's
+  // covariances carry, so a bridge needs nothing but this line.
+  const fusion::Vec3 gyro_var{s.variance[0], s.variance[1], s.variance[2]};
+  const fusion::Vec3 accel_var{s.variance[3], s.variance[4], s.variance[5]};
+  out += ",\"var\":{\"gyro\":";
+  put_vec(gyro_var, s.valid, out);
+  out += ",\"accel\":";
+  put_vec(accel_var, s.valid >> kAxes, out);
+  out += '}';
   if (raw) put_raw(*raw, out);
   out += "}\n";
 }
@@ -448,6 +457,19 @@ bool parse_sample_json(std::string_view line, DecodedSample& out, std::string& e
   s.t_ns = t->get<std::int64_t>();
   s.used = used->get<std::uint32_t>();
   s.valid = static_cast<std::uint8_t>(g | a << kAxes);
+  if (auto v = j.find("var"); v != j.end()) {  // 1.5; older daemons send none
+    fusion::Vec3 gv{}, av{};
+    unsigned gm = 0, am = 0;
+    if (!v->is_object() || !v->contains("gyro") || !read_vec((*v)["gyro"], gv, gm) || !v->contains("accel") ||
+        !read_vec((*v)["accel"], av, am)) {
+      err = "IMU message with a mistyped var";
+      return false;
+    }
+    for (int c = 0; c < kAxes; ++c) {
+      s.variance[c] = (gm >> c) & 1u ? gv[c] : fusion::kNaN;
+      s.variance[kAxes + c] = (am >> c) & 1u ? av[c] : fusion::kNaN;
+    }
+  }
   if (auto r = j.find("raw"); r != j.end()) {
     out.raw.emplace();
     if (!read_raw(*r, *out.raw, err)) return false;

@@ -104,11 +104,13 @@ void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
   if (!fusion_[c].fuse(health_.corrected(c), mask, z_t, r_t)) {
     out.channel(c) = filters_[c].state();
     out.used_per_channel[c] = 0;
+    out.variance[c] = kNaN;
     return;
   }
   health_.learn(c, fusion_[c].weights(), mask);
   filters_[c].set_measurement_variance(r_t);
   out.channel(c) = filters_[c].update(z_t);
+  out.variance[c] = filters_[c].posterior_variance();
   out.used_per_channel[c] = mask;
   out.valid |= static_cast<std::uint8_t>(1u << c);
 }

@@ -59,9 +59,15 @@ void SteadyStateFilter::set_measurement_variance(Real r_t) {
 void SteadyStateFilter::recompute() {
   if (tuning_.by == FilterTuning::By::None || !(r_t_ > 0)) {
     gain_ = 1.0;
+    variance_ = r_t_ > 0 ? r_t_ : kNaN;
     return;
   }
   gain_ = steady_state_gain(process_noise(), r_t_, fs_, disc_);
+  // The error e' = (1-K)(e + w) - K v of a fixed gain K settles at
+  // P = ((1-K)^2 q + K^2 r) / (K (2-K)), q = Q Ts: K r for the exact
+  // discretization's own gain, and the honest figure for the paper's.
+  const Real k = gain_, q = process_noise() / fs_;
+  variance_ = ((1 - k) * (1 - k) * q + k * k * r_t_) / (k * (2 - k));
 }
 
 Real SteadyStateFilter::process_noise() const {

@@ -85,17 +85,21 @@ void expect_matches_reference(PipelineConfig c, const std::array<Eigen::MatrixXd
   ReferenceKalmanFilter ref(c.n_sensors, r, q);
   Generator gen;
   const auto sigma = per_sample_sigma(c);
-  double worst = 0;
+  double worst = 0, worst_variance = 0;
   for (int k = 0; k < 3000; ++k) {
     ArraySample s = gen.next(c, &sigma, chol);
     FusedSample a, b;
     p.process(s, a);
     ref.update(s, b);
     if (k < 500) continue;  // both converged long before this
-    for (int ch = 0; ch < kChannels; ++ch)
+    for (int ch = 0; ch < kChannels; ++ch) {
       worst = std::max(worst, std::abs(a.channel(ch) - b.channel(ch)) / std::abs(b.channel(ch)));
+      // The variance it reports is the full filter's posterior P.
+      worst_variance = std::max(worst_variance, std::abs(a.variance[ch] / ref.variance(ch) - 1));
+    }
   }
   EXPECT_LE(worst, 1e-9);
+  EXPECT_LE(worst_variance, 1e-9);
   char text[32];
   std::snprintf(text, sizeof text, "%.3g", worst);
   ::testing::Test::RecordProperty("worst_relative_difference", text);
@@ -176,6 +180,8 @@ TEST(Pipeline, MissingChannelsAndUsedMask) {
   EXPECT_EQ(out.used_per_channel[0], 0b1011u);
   EXPECT_EQ(out.used_per_channel[3], 0u);
   EXPECT_DOUBLE_EQ(out.gyro[0], 1.0);
+  EXPECT_GT(out.variance[0], 0);
+  EXPECT_TRUE(std::isnan(out.variance[3]));  // no output, no variance
   EXPECT_EQ(out.seq, 0u);
   p.process(s, out);
   EXPECT_EQ(out.seq, 1u);

@@ -212,15 +212,18 @@ TEST(ProtocolJson, SampleTextIsOneLineInTheDocumentedShape) {
   s.temp = kNaN;
   s.used = 5;
   s.valid = 0x3f & ~0x04;
+  s.variance = {1e-8, 2.5e-8, 1e-8, 0.25, 0.5, 0.125};
   std::string out = "prefix";
   encode_sample_json(s, nullptr, out);
   EXPECT_EQ(out, "prefix{\"class\":\"IMU\",\"seq\":7,\"t_ns\":-5,\"gyro\":[1,0.5,null],"
-                 "\"accel\":[0,0,9.75],\"temp\":null,\"used\":5}\n");
+                 "\"accel\":[0,0,9.75],\"temp\":null,\"used\":5,"
+                 "\"var\":{\"gyro\":[1e-08,2.5e-08,null],\"accel\":[0.25,0.5,0.125]}}\n");
 }
 
 TEST(ProtocolJson, SampleRoundTripsExactlyWithRawAndMissingValues) {
   FusedSample s = make_fused();
   s.valid = 0x3f & ~0x20;  // accel z had no sensor
+  s.variance = {1.0 / 3e7, 2.2e-9, 7e-9, 1.0 / 7, 3e-3, kNaN};
   const ArraySample raw = make_raw();
   std::string line;
   encode_sample_json(s, &raw, line);
@@ -240,6 +243,8 @@ TEST(ProtocolJson, SampleRoundTripsExactlyWithRawAndMissingValues) {
   EXPECT_EQ(d.fused.accel[1], s.accel[1]);
   EXPECT_TRUE(std::isnan(d.fused.accel[2]));
   EXPECT_EQ(d.fused.temp, s.temp);
+  for (int c = 0; c < 5; ++c) EXPECT_EQ(d.fused.variance[c], s.variance[c]) << c;  // to the bit
+  EXPECT_TRUE(std::isnan(d.fused.variance[5]));
 
   ASSERT_TRUE(d.raw.has_value());
   ASSERT_EQ(d.raw->n_sensors, 3);
@@ -305,7 +310,7 @@ TEST(ProtocolJson, ControlMessages) {
   std::string_view line;
   while (s.next(line) == LineSplitter::Status::Line) msgs.push_back(json::parse(line));
   ASSERT_EQ(msgs.size(), 6u);
-  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":4,"release":"0.1.0","rate":200.0,"sensors":4,"magnetometers":0})"));
+  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":5,"release":"0.1.0","rate":200.0,"sensors":4,"magnetometers":0})"));
   EXPECT_EQ(msgs[1]["class"], "ERROR");
   EXPECT_EQ(msgs[1]["message"].get<std::string>().substr(0, 12), "bad \"x\"\nline");
   EXPECT_EQ(msgs[2], json::parse(R"({"class":"DROPPED","count":123})"));

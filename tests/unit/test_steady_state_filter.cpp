@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "imufuse/fusion/steady_state_filter.hpp"
 
@@ -134,4 +135,44 @@ TEST(SteadyStateFilter, RejectsBadTuning) {
   EXPECT_TRUE(f.configure({FilterTuning::By::None, 0}, Discretization::Exact, 200));
   f.set_measurement_variance(1.0);
   EXPECT_EQ(f.gain(), 1.0);
+}
+
+// The variance the filter reports is the error it really makes when the
+// world is its model: a random walk of Q seen through white noise r. Both
+// discretizations, at a gain near the paper's and a fast one.
+TEST(SteadyStateFilter, PosteriorVarianceIsTheErrorVarianceOnItsOwnModel) {
+  const double fs = 200, r = 4e-4;
+  for (Discretization d : {Discretization::Exact, Discretization::Paper}) {
+    for (double bw : {1.0, 20.0}) {
+      SteadyStateFilter f;
+      ASSERT_TRUE(f.configure({FilterTuning::By::Bandwidth, bw}, d, fs));
+      f.set_measurement_variance(r);
+      const double q = f.process_noise() / fs;
+      std::mt19937_64 rng(7);
+      std::normal_distribution<double> walk(0, std::sqrt(q)), noise(0, std::sqrt(r));
+      double x = 0, sum2 = 0;
+      const int settle = 20000, n = 400000;
+      for (int k = 0; k < settle + n; ++k) {
+        x += walk(rng);
+        const double e = f.update(x + noise(rng)) - x;
+        if (k >= settle) sum2 += e * e;
+      }
+      const double measured = sum2 / n;
+      // 400 000 correlated errors: a few per cent of sampling spread.
+      EXPECT_NEAR(measured / f.posterior_variance(), 1.0, 0.05)
+          << (d == Discretization::Exact ? "exact" : "paper") << " " << bw << " Hz";
+      EXPECT_LT(f.posterior_variance(), r);  // filtering helps
+      if (d == Discretization::Exact) {
+        EXPECT_NEAR(f.posterior_variance(), f.gain() * r, 1e-12 * r);
+      }
+    }
+  }
+}
+
+TEST(SteadyStateFilter, PassThroughVarianceIsTheMeasurementsAndUnsetIsNaN) {
+  SteadyStateFilter f;
+  ASSERT_TRUE(f.configure({FilterTuning::By::None, 0}, Discretization::Exact, 200));
+  EXPECT_TRUE(std::isnan(f.posterior_variance()));
+  f.set_measurement_variance(2.5e-3);
+  EXPECT_DOUBLE_EQ(f.posterior_variance(), 2.5e-3);
 }

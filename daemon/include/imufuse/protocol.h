@@ -26,7 +26,7 @@ extern "C" {
  * new commands, new frame types). The layout of an existing frame type never
  * changes within a major version. */
 #define IMUFUSE_PROTO_MAJOR 1
-#define IMUFUSE_PROTO_MINOR 4
+#define IMUFUSE_PROTO_MINOR 5
 
 #define IMUFUSE_DEFAULT_SOCKET "/run/imufuse/imufused.sock"
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "imufuse/fusion/real.hpp"
+#include "imufuse/fusion/types.hpp"
 
 namespace imufuse::fusion {
 
@@ -67,6 +68,11 @@ class SteadyStateFilter {
   Real gain() const { return gain_; }
   Real bandwidth_hz() const;        // current, given the current r_t
   Real process_noise() const;       // current Q, given the current r_t
+  // The variance of the output's error under the filter's own model (a
+  // random walk of Q with white measurement noise r_t), for the gain it has:
+  // what a consumer (ROS 2's covariances) is told the output is worth. NaN
+  // before a measurement variance is set.
+  Real posterior_variance() const { return variance_; }
   FilterTuning tuning() const { return tuning_; }
   Discretization discretization() const { return disc_; }
 
@@ -78,6 +84,7 @@ class SteadyStateFilter {
   Real fs_ = 200;
   Real r_t_ = -1;  // unset
   Real gain_ = 1;
+  Real variance_ = kNaN;
   Real x_ = 0;
   bool initialised_ = false;
 };

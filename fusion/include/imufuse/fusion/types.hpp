@@ -75,6 +75,10 @@ struct FusedSample {
   std::array<std::uint32_t, kChannels> used_per_channel{};
   // Channels with an output this sample (no valid sensor -> bit clear).
   std::uint8_t valid = 0;
+  // Per channel, the output's error variance as the filter models it
+  // (SteadyStateFilter::posterior_variance), SI units squared; NaN for a
+  // channel without an output.
+  std::array<Real, kChannels> variance{kNaN, kNaN, kNaN, kNaN, kNaN, kNaN};
 
   Real channel(int c) const { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
   Real& channel(int c) { return c < kAxes ? gyro[c] : accel[c - kAxes]; }
