@@ -43,6 +43,9 @@ imufuse_warnings(imufuse_firmware_host)
 
 add_subdirectory(drivers)
 add_subdirectory(vm)
+if(IMUFUSE_HAVE_DDS)
+  add_subdirectory(dds)
+endif()
 
 # The portable cores on a Cortex-M3 under QEMU against this host build of the
 # same vectors (tests/m3/run-m3-vectors.sh; label m3).

@@ -354,6 +354,7 @@ void encode_status(const StatusReport& r, std::string& out) {
   put_settings(r.settings, j);
   j["backend"] = r.backend;
   if (!r.link.empty()) j["link"] = ordered_json(r.link);
+  if (!r.dds.empty()) j["dds"] = ordered_json(r.dds);
   j["sensors"] = std::move(sensors);
   append_line(j, out);
 }

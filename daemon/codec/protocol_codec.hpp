@@ -139,6 +139,8 @@ struct StatusReport {
   std::uint64_t dropped = 0;  // samples dropped for slow clients, all clients
   // The serial link's counters by name (protocol 1.4, backend serial only).
   std::map<std::string, std::uint64_t> link;
+  // The DDS publisher's counters by name (protocol 1.5, when [dds] is enabled).
+  std::map<std::string, std::uint64_t> dds;
   double uptime_s = 0;
   FilterSettings settings;
   std::string backend;  // "gpio", "i2cdev", "sim", "sim-wire"

@@ -1,6 +1,7 @@
 #include "daemon_config.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +19,33 @@
 
 namespace imufuse::config {
 namespace {
+
+// ROS 2's rule for a topic name's tokens, so that `ros2 topic` can name
+// what the daemon publishes: tokens of [A-Za-z0-9_], not starting with a
+// digit, joined by single slashes.
+const char* ros_name_error(const std::string& name) {
+  if (name.empty()) return "must name at least one token (such as \"imufuse\")";
+  std::size_t start = 0;
+  while (start <= name.size()) {
+    const std::size_t end = std::min(name.find('/', start), name.size());
+    if (end == start) return "must not start or end with '/' or hold '//'";
+    if (std::isdigit(static_cast<unsigned char>(name[start]))) return "a token must not start with a digit";
+    for (std::size_t i = start; i < end; ++i)
+      if (!std::isalnum(static_cast<unsigned char>(name[i])) && name[i] != '_')
+        return "may hold only letters, digits, '_' and '/' (a ROS 2 topic name)";
+    start = end + 1;
+  }
+  return nullptr;
+}
+
+std::optional<unsigned> dds_stream_bit(const std::string& name) {
+  static const std::pair<const char*, DdsStream> kStreams[] = {
+      {"imu", DdsStream::Imu}, {"sensors", DdsStream::Sensors}, {"mag", DdsStream::Mag},
+      {"temperature", DdsStream::Temperature}, {"diagnostics", DdsStream::Diagnostics}};
+  for (const auto& [n, bit] : kStreams)
+    if (name == n) return static_cast<unsigned>(bit);
+  return std::nullopt;
+}
 
 // Walks one TOML table: typed getters that remember which keys were read, so
 // every key left over is reported as unknown, with its position.
@@ -429,6 +457,29 @@ DaemonConfig from_table(const toml::table& root, const std::string& file) {
     s.string("path", c.mirror.path);
     if (s.has("path") && c.mirror.path.empty()) s.fail("path", "must name a directory (it is empty)");
     s.number("rate", c.mirror.rate_hz, 0.1, 1000);
+    s.finish();
+  }
+
+  if (const toml::table* t = top.table("dds")) {
+    Section s(*t, "dds.", file);
+    s.boolean("enabled", c.dds.enabled);
+    s.number("domain_id", c.dds.domain_id, 0, 232);
+    s.string("topic_prefix", c.dds.topic_prefix);
+    if (!c.dds.topic_prefix.empty() && c.dds.topic_prefix[0] == '/') c.dds.topic_prefix.erase(0, 1);  // as ROS writes it
+    if (const char* why = ros_name_error(c.dds.topic_prefix)) s.fail("topic_prefix", why);
+    s.string("frame_id", c.dds.frame_id);
+    if (s.has("streams")) {
+      std::vector<std::string> names;
+      s.strings("streams", names);
+      c.dds.streams = 0;
+      for (const std::string& n : names) {
+        const auto bit = dds_stream_bit(n);
+        if (!bit) s.fail("streams", "'" + n + "' is not one of: imu, sensors, mag, temperature, diagnostics");
+        c.dds.streams |= *bit;
+      }
+    }
+    s.choice("reliability", c.dds.reliable, {std::pair{"best_effort", false}, std::pair{"reliable", true}});
+    s.number("depth", c.dds.depth, 1, 1000);
     s.finish();
   }
 

@@ -130,6 +130,20 @@ struct MirrorConfig {
   double rate_hz = 10;
 };
 
+// [dds]: the optional ROS 2 publisher (README, "ROS 2"). Topics are
+// rt/<topic_prefix>/imu and so on, which ROS 2 shows as /<topic_prefix>/imu.
+enum class DdsStream : unsigned { Imu = 1, Sensors = 2, Mag = 4, Temperature = 8, Diagnostics = 16 };
+struct DdsConfig {
+  bool enabled = false;
+  int domain_id = 0;  // 0..232: where the RTPS port formula ends
+  std::string topic_prefix = "imufuse";
+  std::string frame_id = "imu_link";
+  unsigned streams = 1 | 4 | 16;  // DdsStream bits: imu, mag, diagnostics
+  bool reliable = false;          // false: ROS 2's sensor-data QoS (best effort)
+  int depth = 5;                  // keep last
+  bool has(DdsStream s) const { return streams & static_cast<unsigned>(s); }
+};
+
 // [daemon]: the process itself. `user` is the account a daemon started as
 // root becomes once its devices are open (imufused --allow-root keeps root).
 struct ProcessConfig {
@@ -153,6 +167,7 @@ struct DaemonConfig {
   RealtimeConfig realtime;
   SocketConfig socket;
   MirrorConfig mirror;
+  DdsConfig dds;
   ProcessConfig daemon;
 };
 

@@ -79,6 +79,8 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   // The devices are open and the socket bound with its socket.group: root
   // is not needed after this (issue 12); the mirror is the user's own.
   privileges_drop(options_.privileges, config_, server_->activated());
+  // As the daemon's own user: nothing of DDS's needs root.
+  if (config_.dds.enabled) dds_ = make_dds_publisher(config_.dds, source_->sensors(), pc);
   if (mirror_)
     mirror_->create(source_->sensors(), nominal_bandwidth(gyro_tuning_, pc, 0), nominal_bandwidth(accel_tuning_, pc, 3));
   loop_ = std::make_unique<AcquisitionLoop>(*source_, pipeline_, config_.rate_hz, config_.realtime, &Daemon::wake,
@@ -149,6 +151,7 @@ void Daemon::drain() {
     ++rate_count_;
     server_->publish(latest_);
     if (mirror_) mirror_->observe(latest_);
+    if (dds_) dds_->publish(latest_);
     stamps[n++] = latest_.fused.t_ns;
     if (n == stamps.size()) {
       flush();
@@ -236,6 +239,10 @@ void Daemon::housekeeping(Clock::time_point now) {
     if (line != last_status_line_) notifier_.status(line);
     last_status_line_ = std::move(line);
     last_status_ = now;
+  }
+  if (dds_ && now - last_diagnostics_ >= std::chrono::milliseconds(950)) {  // ROS's diagnostics are 1 Hz
+    dds_->publish_status(status());
+    last_diagnostics_ = now;
   }
   // (Housekeeping may come a little early: allow 5 % so the mirror keeps its rate.)
   if (mirror_ && now - last_mirror_ >= std::chrono::duration<double>(0.95 / config_.mirror.rate_hz)) {
@@ -337,6 +344,7 @@ codec::StatusReport Daemon::status() const {
   r.settings = settings();
   r.backend = config::backend_name(config_.backend);
   for (const auto& [name, value] : source_->link_counters()) r.link[name] = value;
+  if (dds_) r.dds = dds_->counters();
   for (std::size_t i = 0; i < source_->sensors().size(); ++i) {
     codec::SensorStatus s;
     s.index = static_cast<int>(i);
@@ -404,7 +412,7 @@ void Daemon::stop(int signal) {
 
 int Daemon::run() {
   SignalWatch watch(signals_, [this] { reload(); }, [this](int sig) { stop(sig); });
-  started_ = last_mirror_ = last_watchdog_ = last_status_ = rate_since_ = Clock::now();
+  started_ = last_mirror_ = last_watchdog_ = last_status_ = last_diagnostics_ = rate_since_ = Clock::now();
   loop_->start();
   setup_io_thread();  // after the acquisition thread exists, so it inherits none of this
   arm_wakeup();
@@ -414,6 +422,7 @@ int Daemon::run() {
            config_.rate_hz, server_->path().c_str(),
            mirror_ ? ", mirror " : "", mirror_ ? mirror_->root().c_str() : "", loop_->cpu(),
            loop_->realtime_scheduling() ? config_.realtime.priority : 0, io_cpu_, io_priority_);
+  if (dds_) log_info("publishing to ROS 2 on %s", dds_->describe().c_str());
   for (const std::string& w : options_.config_warnings) log_warning("%s", w.c_str());
   on_tick();
   io_.run();

@@ -18,6 +18,7 @@
 #include "notifier.hpp"
 #include "privileges.hpp"
 #include "recent_histogram.hpp"
+#include "sample_publisher.hpp"
 #include "server.hpp"
 #include "session_host.hpp"
 
@@ -73,6 +74,7 @@ class Daemon final : public SessionHost {
   std::unique_ptr<AcquisitionLoop> loop_;
   std::unique_ptr<Server> server_;
   std::unique_ptr<IioMirror> mirror_;
+  std::unique_ptr<SamplePublisher> dds_;  // [dds] enabled
   Notifier notifier_;
   int event_fd_ = -1;
   boost::asio::posix::stream_descriptor event_;
@@ -89,7 +91,7 @@ class Daemon final : public SessionHost {
   std::uint64_t published_ = 0;
   // Tuning as the user set it (the pipeline's copy lives in the RT thread).
   fusion::FilterTuning gyro_tuning_{}, accel_tuning_{};
-  std::chrono::steady_clock::time_point started_, last_mirror_, last_watchdog_, last_status_;
+  std::chrono::steady_clock::time_point started_, last_mirror_, last_watchdog_, last_status_, last_diagnostics_;
   std::chrono::steady_clock::time_point next_housekeeping_{};  // due now, at the start
   std::uint64_t watchdog_cycles_ = 0;
   // The published rate, measured over the last status period.

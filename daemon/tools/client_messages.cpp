@@ -108,6 +108,8 @@ bool parse_status(std::string_view line, codec::StatusReport& out, std::string& 
     r.backend = j.at("backend").get<std::string>();
     if (const auto l = j.find("link"); l != j.end())
       for (const auto& [name, value] : l->items()) r.link[name] = value.get<std::uint64_t>();
+    if (const auto d = j.find("dds"); d != j.end())
+      for (const auto& [name, value] : d->items()) r.dds[name] = value.get<std::uint64_t>();
     for (const json& e : j.at("sensors")) {
       codec::SensorStatus s;
       s.index = e.at("index").get<int>();
