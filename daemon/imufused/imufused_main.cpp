@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "daemon.hpp"
+#include "sample_publisher.hpp"
 #include "daemon_config.hpp"
 #include "log.hpp"
 #include "standby.hpp"
@@ -62,7 +63,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (vm.count("version")) {
-    std::printf("imufused %s\n", IMUFUSE_VERSION);
+    std::printf("imufused %s (%s)\n", IMUFUSE_VERSION,
+                daemon::dds_available() ? "with the DDS publisher" : "without the DDS publisher");
     return 0;
   }
   daemon::log_set_verbose(vm.count("verbose") > 0);
@@ -134,6 +136,8 @@ int main(int argc, char** argv) {
     // What this machine must have (the groups): the same check for
     // --check-config and for a start (which logs the warnings once it runs).
     opts.config_warnings = config::check_on_host(cfg);
+    // A [dds] this build cannot publish: refused before anything starts.
+    if (cfg.dds.enabled && !daemon::dds_available()) (void)daemon::make_dds_publisher(cfg.dds, {}, {});
   } catch (const config::ConfigError& e) {
     if (vm.count("check-config")) {
       std::fprintf(stderr, "<3>imufused: %s\n", e.what());

@@ -365,3 +365,44 @@ TEST(Config, TheHostCheckRefusesAMissingSocketGroupAndWarnsOfAMissingAdminGroup)
   EXPECT_EQ(w[0], "t.conf:3:15: socket.admin_group: no group 'imufuse-no-such-group' on this system: only root may use `set`");
   EXPECT_TRUE(check_on_host(parse_config("[socket]\ngroup = \"root\"\nadmin_group = \"root\"\n", "t.conf")).empty());
 }
+
+TEST(Config, DdsIsOffByDefaultAndReadsEveryKey) {
+  EXPECT_FALSE(parse_config("", "test.conf").dds.enabled);
+  const DaemonConfig c = parse_config(R"([dds]
+enabled = true
+domain_id = 42
+topic_prefix = "/robot/imu_array"
+frame_id = "base_imu"
+streams = ["imu", "sensors", "temperature"]
+reliability = "reliable"
+depth = 20
+)", "test.conf");
+  EXPECT_TRUE(c.dds.enabled);
+  EXPECT_EQ(c.dds.domain_id, 42);
+  EXPECT_EQ(c.dds.topic_prefix, "robot/imu_array");  // ROS's leading slash dropped
+  EXPECT_EQ(c.dds.frame_id, "base_imu");
+  EXPECT_TRUE(c.dds.has(DdsStream::Imu));
+  EXPECT_TRUE(c.dds.has(DdsStream::Sensors));
+  EXPECT_TRUE(c.dds.has(DdsStream::Temperature));
+  EXPECT_FALSE(c.dds.has(DdsStream::Mag));
+  EXPECT_FALSE(c.dds.has(DdsStream::Diagnostics));
+  EXPECT_TRUE(c.dds.reliable);
+  EXPECT_EQ(c.dds.depth, 20);
+}
+
+TEST(Config, DdsRefusesWhatRos2CouldNotName) {
+  EXPECT_EQ(error_of("[dds]\ndomain_id = 233\n"), "test.conf:2:13: dds.domain_id: value 233 outside [0, 232]");
+  EXPECT_EQ(error_of("[dds]\ntopic_prefix = \"imu/\"\n"),
+            "test.conf:2:16: dds.topic_prefix: must not start or end with '/' or hold '//'");
+  EXPECT_EQ(error_of("[dds]\ntopic_prefix = \"a//b\"\n"),
+            "test.conf:2:16: dds.topic_prefix: must not start or end with '/' or hold '//'");
+  EXPECT_EQ(error_of("[dds]\ntopic_prefix = \"9lives\"\n"),
+            "test.conf:2:16: dds.topic_prefix: a token must not start with a digit");
+  EXPECT_EQ(error_of("[dds]\ntopic_prefix = \"my-imu\"\n"),
+            "test.conf:2:16: dds.topic_prefix: may hold only letters, digits, '_' and '/' (a ROS 2 topic name)");
+  EXPECT_EQ(error_of("[dds]\nstreams = [\"imu\", \"gps\"]\n"),
+            "test.conf:2:11: dds.streams: 'gps' is not one of: imu, sensors, mag, temperature, diagnostics");
+  EXPECT_EQ(error_of("[dds]\nreliability = \"sometimes\"\n"),
+            "test.conf:2:15: dds.reliability: 'sometimes' is not one of: best_effort, reliable");
+  EXPECT_EQ(error_of("[dds]\nqos = 1\n"), "test.conf:2:1: dds.qos: unknown key");
+}
