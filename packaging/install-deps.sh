@@ -13,7 +13,9 @@
 # build the libFuzzer targets (tests/fuzz/); debootstrap and systemd-container
 # make and boot the containers of packaging.debs.nspawn and of the Debian 13
 # build; gcc-arm-none-eabi and its newlib and libstdc++ build the portable
-# cores and the LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3.
+# cores and the LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3;
+# eProsima Fast DDS and its type generator build the second, independent DDS
+# subscriber of the ROS 2 tests (tests/dds/).
 set -eu
 
 BUILD_PACKAGES="
@@ -22,6 +24,7 @@ BUILD_PACKAGES="
   libboost-dev libboost-program-options-dev
   libtomlplusplus-dev nlohmann-json3-dev
   libgpiod-dev libsystemd-dev
+  cyclonedds-dev cyclonedds-tools
   libgtest-dev libgmock-dev libbenchmark-dev
   libfreetype-dev libpng-dev fonts-dejavu-core
   sigrok-cli
@@ -32,6 +35,7 @@ HOST_PACKAGES="
   clang libclang-rt-dev
   debootstrap systemd-container
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
+  libfastrtps-dev fastddsgen
 "
 if [ "${1:-}" = --build ]; then
   echo $BUILD_PACKAGES

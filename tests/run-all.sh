@@ -10,7 +10,7 @@
 #      soak alone (label soak: it should not share the CPUs); then the same source built
 #      and its unit, driver and integration tests and packages run on Debian 13, in a
 #      container on a cached trixie tree (tests/debian/trixie_test.sh);
-#   3. an ASan+UBSan build running the unit, integration and driver tests;
+#   3. an ASan+UBSan build running the unit, integration, driver and DDS tests;
 #   4. a TSan build running the daemon, client and driver tests (the threaded code);
 #   5. the libFuzzer targets (clang), each for FUZZ_SECONDS (default 60).
 # Our own code builds with -Wall -Wextra everywhere; here, and only here, with
@@ -54,6 +54,8 @@ IMUFUSE_VM_CACHE="$(cd "$root/main" && pwd)/tests/vm/cache" bash tests/debian/tr
 
 if [ "$sanitizers" = 1 ]; then
   test_targets="imufuse_unit_tests imufuse_integration_tests imufuse_driver_tests imufuse imufused"
+  # The DDS tests and their two listeners (install-deps.sh installs both DDS implementations).
+  test_targets="$test_targets imufuse_dds_tests imufuse_cyclone_listener imufuse_fastdds_listener"
 
   step "ASan+UBSan build"
   cmake -S . -B "$root/asan" -DCMAKE_BUILD_TYPE=Debug -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=address -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
@@ -64,7 +66,7 @@ if [ "$sanitizers" = 1 ]; then
   # OfflineTools.Reproduce* already runs here in its --quick form.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     LSAN_OPTIONS=suppressions=$PWD/tests/sanitizers/lsan.supp \
-    ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -L 'unit|integration|drivers' -E '^ReadmeFigures'
+    ctest --test-dir "$root/asan" --output-on-failure -j "$jobs" -L 'unit|integration|drivers|dds' -E '^ReadmeFigures'
 
   step "TSan build"
   cmake -S . -B "$root/tsan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=thread -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null

@@ -21,4 +21,6 @@ if(TARGET imufuse_fastdds_listener)
 endif()
 target_compile_definitions(imufuse_dds_tests PRIVATE ${IMUFUSE_DDS_TEST_BINS})
 imufuse_warnings(imufuse_dds_tests)
-gtest_discover_tests(imufuse_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds TIMEOUT 60)
+# A test that cannot run here (no Fast DDS) is reported skipped, not passed.
+gtest_discover_tests(imufuse_dds_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dds TIMEOUT 60
+                     SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

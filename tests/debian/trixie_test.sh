@@ -9,11 +9,13 @@
 # overlay of the cached trixie tree (debian_root.sh, with the packages of
 # `packaging/install-deps.sh --build`), the source bind-mounted read-only:
 #   1. the Release build with warnings as errors, without the benchmarks;
-#   2. ctest -L 'unit|drivers|integration': the unit, driver and integration
-#      tests (the sanitizer runs, the guest and the container tests stay on
-#      Debian 12);
+#   2. ctest -L 'unit|drivers|integration|dds': the unit, driver, integration
+#      and DDS tests, the latter against trixie's Cyclone DDS (its Fast DDS
+#      one is reported skipped: Fast DDS is a Debian 12 host package here;
+#      the sanitizer runs, the guest and the container tests stay on Debian 12);
 #   3. packaging/build-deb.sh, and the daemon's package must depend on
-#      libgpiod3 (the 2.x runtime), not libgpiod2, and ship its units under
+#      libgpiod3 (the 2.x runtime), not libgpiod2, and on Cyclone DDS's
+#      libddsc, and ship its units under
 #      /usr/lib with Type=notify-reload;
 #   4. then, outside, tests/packaging/nspawn_test.sh on those packages in a
 #      booted trixie container (IMUFUSE_NSPAWN_SUITE=trixie);
@@ -69,8 +71,8 @@ step "build (Release, warnings as errors)"
 cmake -S /src -B /build/main -DCMAKE_BUILD_TYPE=Release -DIMUFUSE_WERROR=ON -DIMUFUSE_BUILD_BENCHMARKS=OFF >/build/cmake.log
 grep -E 'libgpiod .*: the line port' /build/cmake.log || true
 cmake --build /build/main -j $jobs
-step "unit, driver and integration tests"
-ctest --test-dir /build/main --output-on-failure -j $jobs -L 'unit|drivers|integration'
+step "unit, driver, integration and DDS tests"
+ctest --test-dir /build/main --output-on-failure -j $jobs -L 'unit|drivers|integration|dds'
 step "packages"
 git config --global --add safe.directory /src
 JOBS=$jobs IMUFUSE_DEB_WORK=/tmp/imufuse-deb bash /src/packaging/build-deb.sh /build/debs
@@ -79,6 +81,10 @@ echo "imufused Depends: \$depends"
 case "\$depends" in
   *libgpiod3*) ;;
   *) echo "trixie: FAIL: imufused does not depend on libgpiod3"; exit 1 ;;
+esac
+case "\$depends" in
+  *libddsc*) ;;
+  *) echo "trixie: FAIL: imufused does not depend on Cyclone DDS's libddsc"; exit 1 ;;
 esac
 # Debian 13's layout (units under /usr/lib) and systemd 257's reload.
 dpkg-deb --fsys-tarfile /build/debs/imufused_*_amd64.deb | tar -xO ./usr/lib/systemd/system/imufused.service |

@@ -131,6 +131,24 @@ for p in $pkgs; do
   all_files="$all_files $(dpkg -L "$p" | tr '\n' ' ')"
 done
 
+# --- the DDS library: the daemon's dependency, exactly when it links it ----------
+# (docs/packaging.md: the build profile pkg.imufuse.nodds leaves DDS out.)
+depends_of() { dpkg-deb -f "$(ls "$debs/${1}_"*.deb)" Depends; }
+if readelf -d /usr/sbin/imufused | grep -q 'NEEDED.*libddsc'; then
+  if grep -q libddsc <<<"$(depends_of imufused)"; then
+    ok "imufused links Cyclone DDS and depends on it: $(depends_of imufused | tr ',' '\n' | grep libddsc | tr -d ' ')"
+  else
+    bad "imufused links libddsc but does not depend on it: $(depends_of imufused)"
+  fi
+  /usr/sbin/imufused --version | grep -q "with the DDS publisher" || bad "imufused --version: $(/usr/sbin/imufused --version)"
+else
+  grep -q libddsc <<<"$(depends_of imufused)" && bad "imufused depends on libddsc without linking it"
+  ok "imufused is built without DDS and does not depend on it"
+fi
+for p in imufuse-tools libimufuse-dev; do
+  grep -q libddsc <<<"$(depends_of "$p")" && bad "$p depends on libddsc: only the daemon publishes"
+done
+
 # --- conffile ----------------------------------------------------------------
 conffiles=$(dpkg-query -W -f='${Conffiles}\n' imufused | sed '/^$/d')
 if grep -q '^ /etc/imufuse/imufused.conf [0-9a-f]\{32\}$' <<<"$conffiles" &&
