@@ -89,6 +89,18 @@ dds_entity_t DdsPublisher::writer(const char* what, const dds_topic_descriptor_t
     throw std::runtime_error(std::string("dds: stream ") + what + ": cannot create a writer on " + name + ": " +
                              dds_strretcode(w));
   }
+  // Registered once, the topic's one (keyless) instance stays in Cyclone's
+  // instance map. Unregistered, each write would create it and drop it
+  // again, and its deferred free wakes Cyclone's gc thread: measured, four
+  // futex calls a sample on top of the one sendmsg.
+  // Every type here starts with a Header and is zeros after it: an empty
+  // ImuMsg reads as an empty message of any of them.
+  static_assert(sizeof(ImuMsg) >= sizeof(MagneticFieldMsg) && sizeof(ImuMsg) >= sizeof(TemperatureMsg) &&
+                sizeof(ImuMsg) >= sizeof(DiagnosticArrayMsg));
+  dds_instance_handle_t handle = 0;
+  ImuMsg blank{};
+  blank.header.frame_id = const_cast<char*>("");
+  (void)dds_register_instance(w, &handle, &blank);
   topics_.push_back(name);
   return w;
 }

@@ -30,6 +30,18 @@ if(TARGET report_daemon)
     ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/syscall_count.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/wakeup_floor.cpp)
   target_include_directories(report_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon)
+  # The DDS publisher's runs, with the test suite's Cyclone DDS subscriber.
+  if(TARGET imufuse_cyclone_listener)
+    target_sources(report_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/dds_runs.cpp
+                                         ${PROJECT_SOURCE_DIR}/tests/dds/listener_process.cpp)
+    target_include_directories(report_daemon PRIVATE ${PROJECT_SOURCE_DIR}/tests/dds)
+    target_compile_definitions(report_daemon PRIVATE
+      CYCLONE_LISTENER_BIN="$<TARGET_FILE:imufuse_cyclone_listener>"
+      IMUFUSE_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
+    add_dependencies(report_daemon imufuse_cyclone_listener)
+  else()
+    target_sources(report_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/report_daemon/dds_runs_absent.cpp)
+  endif()
 endif()
 
 # report_daemon runs the real daemon binary, and the wake-up floor beside it.

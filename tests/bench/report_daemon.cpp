@@ -41,6 +41,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "dds_runs.hpp"
 #include "options.hpp"
 #include "proc_stats.hpp"
 #include "report_util.hpp"
@@ -374,7 +375,8 @@ int main(int argc, char** argv) {
   const auto started = Clock::now();
   const std::string load_start = loadavg();
   const bool run_syscalls = o.only.empty() || o.only == "syscalls", run_load = o.only.empty() || o.only == "load",
-             run_latency = o.only.empty() || o.only == "latency";
+             run_latency = o.only.empty() || o.only == "latency",
+             run_dds = (o.only.empty() || o.only == "dds") && imufuse::report::dds_runs_available();
   std::printf("imufused benchmarks (SPEC §8): %s\n", o.imufused.c_str());
   std::printf("host: %ld CPUs online, load average %s at start\n", sysconf(_SC_NPROCESSORS_ONLN), load_start.c_str());
   std::printf("sim backend, 4 simulated sensors, JSON clients in threads of this process, socket.max_clients = %d\n",
@@ -468,6 +470,10 @@ int main(int argc, char** argv) {
       }
     }
 
+    // 5: the DDS publisher, at 1 kHz beside the daemon without it.
+    imufuse::report::DdsReport dds;
+    if (run_dds) dds = imufuse::report::run_dds(o, dir.dir().string(), [](double s) { nap(std::chrono::duration<double>(s)); });
+
     // The table.
     bool all_pass = true;
     std::printf("\nresults (load average %s at the end, %.0f s in all)\n", loadavg().c_str(), seconds_since(started));
@@ -549,6 +555,7 @@ int main(int argc, char** argv) {
               floor99 + kLatencyOverFloorUs <= kLatencyP99Us ? "allows it" : "leaves no room for it"),
           "(reported)", s99.median <= kLatencyP99Us ? "met" : "not met");
     }
+    if (run_dds) all_pass = imufuse::report::print_dds(dds, o, row) && all_pass;
     std::printf(
         "\nnotes:\n"
         "  system calls: strace -c -f -p on every thread of the daemon, %.0f s; the floor is one clock wait, one\n"

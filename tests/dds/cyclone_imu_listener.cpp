@@ -4,11 +4,15 @@
 // imufuse_fastdds_listener, so the tests read both alike.
 #include <dds/dds.h>
 
+#include <time.h>
+
+#include <algorithm>
 #include <boost/program_options.hpp>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "sensor_msgs/msg/Imu.h"
 
@@ -38,7 +42,9 @@ int main(int argc, char** argv) {
       "topic", po::value(&topic)->default_value("rt/imufuse/imu"), "DDS topic name")(
       "count", po::value(&count)->default_value(0), "exit 0 after this many samples (0: run until the timeout)")(
       "timeout", po::value(&timeout)->default_value(20), "give up after this many seconds (exit 1)")(
-      "reliable", "a reliable reader (default: best effort, ROS 2's sensor-data QoS)");
+      "reliable", "a reliable reader (default: best effort, ROS 2's sensor-data QoS)")(
+      "quiet", "no line a sample")(
+      "latency", "at the end, print `latency N P50 P99 MAX` (us): CLOCK_REALTIME at the take minus header.stamp");
   po::variables_map vm;
   try {
     po::store(po::parse_command_line(argc, argv, opts), vm);
@@ -74,6 +80,8 @@ int main(int argc, char** argv) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout);
   bool matched = false;
   long got = 0;
+  const bool quiet = vm.count("quiet") > 0, latency = vm.count("latency") > 0;
+  std::vector<std::int64_t> lat;
   int rc = 1;
   while (std::chrono::steady_clock::now() < deadline) {
     dds_waitset_wait(ws, nullptr, 0, DDS_MSECS(100));
@@ -91,7 +99,13 @@ int main(int argc, char** argv) {
     while ((n = dds_take(reader, samples, infos, 16, 16)) > 0) {
       for (int i = 0; i < n; ++i)
         if (infos[i].valid_data) {
-          print(*static_cast<sensor_msgs_msg_dds__Imu_*>(samples[i]));
+          const auto& m = *static_cast<sensor_msgs_msg_dds__Imu_*>(samples[i]);
+          if (latency) {
+            timespec now{};
+            clock_gettime(CLOCK_REALTIME, &now);
+            lat.push_back((now.tv_sec - m.header.stamp.sec) * 1'000'000'000LL + (now.tv_nsec - m.header.stamp.nanosec));
+          }
+          if (!quiet) print(m);
           ++got;
         }
       dds_return_loan(reader, samples, n);
@@ -101,6 +115,12 @@ int main(int argc, char** argv) {
       rc = 0;
       break;
     }
+  }
+  if (latency && !lat.empty()) {
+    std::sort(lat.begin(), lat.end());
+    const auto at = [&](double p) { return 1e-3 * static_cast<double>(lat[static_cast<std::size_t>(p * static_cast<double>(lat.size() - 1))]); };
+    std::printf("latency %zu %.1f %.1f %.1f\n", lat.size(), at(0.5), at(0.99), at(1.0));
+    std::fflush(stdout);
   }
   if (rc != 0) std::cerr << "imufuse_cyclone_listener: " << got << " of " << count << " samples in " << timeout << " s\n";
   dds_delete(participant);

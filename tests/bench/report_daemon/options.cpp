@@ -46,7 +46,8 @@ void usage(std::FILE* to) {
                "  --client-priority P  run the client threads at SCHED_FIFO P\n"
                "  --no-mirror          run the daemon with [mirror] enabled = false (its share)\n"
                "  --only WHAT          run only the system call run (syscalls), the CPU/RSS/jitter runs\n"
-               "                       (load) or the latency runs (latency)\n"
+               "                       (load), the latency runs (latency) or the DDS publisher's runs (dds:\n"
+               "                       its system calls, CPU and latency at 1 kHz beside the socket's)\n"
                "  --help               this text\n",
                IMUFUSED_BIN, WAKEUP_FLOOR_BIN);
 }
@@ -89,8 +90,8 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
         o.strace = path();
       } else if (a == "--only") {
         o.only = path();
-        if (o.only != "syscalls" && o.only != "load" && o.only != "latency")
-          throw std::invalid_argument("--only needs 'syscalls', 'load' or 'latency'");
+        if (o.only != "syscalls" && o.only != "load" && o.only != "latency" && o.only != "dds")
+          throw std::invalid_argument("--only needs 'syscalls', 'load', 'latency' or 'dds'");
       } else if (a == "--client-priority") {
         o.client_priority = static_cast<int>(value(0));
       } else if (a == "--io-priority") {
