@@ -1,5 +1,6 @@
 // imufuse status: what the daemon is doing, for people or (--json) scripts.
 #include <cstdio>
+#include <map>
 #include <string>
 
 #include "cli_options.hpp"
@@ -69,6 +70,18 @@ void print_report(const DaemonClient& client, const codec::StatusReport& r) {
               static_cast<unsigned long long>(r.dropped));
   std::printf("  bandwidth   gyro %g Hz, accel %g Hz\n", r.settings.gyro_bandwidth_hz, r.settings.accel_bandwidth_hz);
   std::printf("  decimate    %u\n", r.settings.decimate);
+  const auto counters = [](const char* label, const std::map<std::string, std::uint64_t>& c) {
+    if (c.empty()) return;
+    std::printf("  %-11s", label);
+    const char* sep = " ";
+    for (const auto& [name, value] : c) {
+      std::printf("%s%s %llu", sep, name.c_str(), static_cast<unsigned long long>(value));
+      sep = ", ";
+    }
+    std::printf("\n");
+  };
+  counters("link", r.link);  // backend serial
+  counters("dds", r.dds);    // [dds] enabled
   std::printf("  sensors     %zu, %zu in use\n", r.sensors.size(), in_use);
   for (const auto& s : r.sensors) {
     std::printf("    %d  %-8s  %-7s", s.index, s.model.c_str(), s.in_use ? "in use" : "unused");
