@@ -80,7 +80,10 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   // is not needed after this (issue 12); the mirror is the user's own.
   privileges_drop(options_.privileges, config_, server_->activated());
   // As the daemon's own user: nothing of DDS's needs root.
-  if (config_.dds.enabled) dds_ = make_dds_publisher(config_.dds, source_->sensors(), pc);
+  if (config_.dds.enabled) {
+    dds_ = make_dds_publisher(config_.dds, source_->sensors(), pc);
+    dds_pending_.resize(kDrainBatch);
+  }
   if (mirror_)
     mirror_->create(source_->sensors(), nominal_bandwidth(gyro_tuning_, pc, 0), nominal_bandwidth(accel_tuning_, pc, 3));
   loop_ = std::make_unique<AcquisitionLoop>(*source_, pipeline_, config_.rate_hz, config_.realtime, &Daemon::wake,
@@ -133,7 +136,7 @@ void Daemon::drain() {
   // The samples of one wake-up (more than one only when this thread fell
   // behind) go to each client in one write; each sample's latency is taken
   // once that write has been made.
-  std::array<std::int64_t, 16> stamps;
+  std::array<std::int64_t, kDrainBatch> stamps;
   std::size_t n = 0;
   const auto flush = [&] {
     server_->uncork();
@@ -142,6 +145,9 @@ void Daemon::drain() {
       sent_latency_.add(now - stamps[i]);
       recent_latency_.add(now - stamps[i], now);
     }
+    // DDS after the socket's clients have theirs: its writes do not delay them.
+    if (dds_)
+      for (std::size_t i = 0; i < n; ++i) dds_->publish(dds_pending_[i]);
     n = 0;
   };
   server_->cork();
@@ -151,7 +157,7 @@ void Daemon::drain() {
     ++rate_count_;
     server_->publish(latest_);
     if (mirror_) mirror_->observe(latest_);
-    if (dds_) dds_->publish(latest_);
+    if (dds_) dds_pending_[n] = latest_;
     stamps[n++] = latest_.fused.t_ns;
     if (n == stamps.size()) {
       flush();

@@ -6,10 +6,12 @@
 
 #include <utility>  // before Asio: Boost 1.74 uses std::exchange without it under C++20
 #include <boost/asio.hpp>
+#include <array>
 #include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "acquisition_loop.hpp"
 #include "acquisition_source.hpp"
@@ -75,6 +77,9 @@ class Daemon final : public SessionHost {
   std::unique_ptr<Server> server_;
   std::unique_ptr<IioMirror> mirror_;
   std::unique_ptr<SamplePublisher> dds_;  // [dds] enabled
+  // The samples of one drain() batch, published to DDS once the socket has them.
+  static constexpr std::size_t kDrainBatch = 16;
+  std::vector<OutputSample> dds_pending_;  // kDrainBatch of them with [dds], else none
   Notifier notifier_;
   int event_fd_ = -1;
   boost::asio::posix::stream_descriptor event_;

@@ -586,6 +586,44 @@ fi
 ct rm /etc/systemd/system/imufused.service.d/50-test-realtime.conf
 ct systemctl daemon-reload
 
+# --- 10. DDS: the sandbox keeps the network out, the shipped drop-in lets it in ---------------------------
+# (The container has only lo: --private-network.)
+section "10. DDS"
+{ sim_config 10.0; printf '\n[dds]\nenabled = true\ndomain_id = 231\n'; } | ct sh -c 'cat > /etc/imufuse/imufused.conf'
+printf '<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General></Domain></CycloneDDS>\n' |
+  ct sh -c 'cat > /etc/imufuse/cyclonedds.xml'
+printf '[Service]\nEnvironment=CYCLONEDDS_URI=file:///etc/imufuse/cyclonedds.xml\n' |
+  ct sh -c 'cat > /etc/systemd/system/imufused.service.d/60-test-cyclonedds.conf'
+ct systemctl daemon-reload
+c=$(cursor)
+ct systemctl restart imufused.socket imufused.service >/dev/null 2>&1
+if wait_for 15 eval 'daemon_since "$c" | grep -q "dds: cannot join DDS domain 231"'; then
+  ok "[dds] under the default sandbox: refused with the reason: $(daemon_since "$c" | grep -m1 'dds: cannot join' | cut -c1-160)..."
+else
+  bad "[dds] under the default sandbox: no 'dds: cannot join' in the journal: $(daemon_since "$c" | tail -n 3 | tr '\n' ';')"
+fi
+dds_written() { ct imufuse status --json 2>/dev/null | sed -n 's/.*"dds":{[^}]*"written":\([0-9]*\).*/\1/p'; }
+if ct test -f /usr/share/doc/imufused/examples/imufused-dds.conf; then
+  ct install -D -m 644 /usr/share/doc/imufused/examples/imufused-dds.conf /etc/systemd/system/imufused.service.d/dds.conf
+  ct systemctl daemon-reload
+  c=$(cursor)
+  ct systemctl restart imufused.service >/dev/null 2>&1
+  wait_for 15 eval '[ -n "$(dds_written)" ]'
+  w1=$(dds_written); sleep 1; w2=$(dds_written)
+  errors=$(ct imufuse status --json 2>/dev/null | sed -n 's/.*"dds":{[^}]*"write_errors":\([0-9]*\).*/\1/p')
+  if [ -n "$w1" ] && [ -n "$w2" ] && [ "$w2" -gt "$w1" ] && [ "$errors" = 0 ] && [ "$(show imufused.service ActiveState)" = active ]; then
+    ok "with the shipped drop-in (PrivateNetwork=no, AF_INET): publishing, $((w2 - w1)) samples written in 1 s, no write error; $(daemon_since "$c" | grep -m1 'publishing to ROS 2' | cut -c1-120)"
+  else
+    bad "with the drop-in: written $w1 then $w2, write_errors '$errors', $(show imufused.service ActiveState); $(daemon_since "$c" | tail -n 3 | tr '\n' ';')"
+  fi
+  ct rm /etc/systemd/system/imufused.service.d/dds.conf
+else
+  bad "the package has no /usr/share/doc/imufused/examples/imufused-dds.conf"
+fi
+ct rm /etc/systemd/system/imufused.service.d/60-test-cyclonedds.conf
+write_sim_config 10.0
+ct systemctl daemon-reload
+
 # --- purge, poweroff ----------------------------------------------------------------------------------------
 section "purge under systemd, poweroff"
 ct systemctl restart imufused.socket imufused.service
