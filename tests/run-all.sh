@@ -54,11 +54,15 @@ IMUFUSE_VM_CACHE="$(cd "$root/main" && pwd)/tests/vm/cache" bash tests/debian/tr
 
 if [ "$sanitizers" = 1 ]; then
   test_targets="imufuse_unit_tests imufuse_integration_tests imufuse_driver_tests imufuse imufused"
-  # The DDS tests and their two listeners (install-deps.sh installs both DDS implementations).
-  test_targets="$test_targets imufuse_dds_tests imufuse_cyclone_listener imufuse_fastdds_listener"
 
   step "ASan+UBSan build"
   cmake -S . -B "$root/asan" -DCMAKE_BUILD_TYPE=Debug -DIMUFUSE_WERROR=ON -DIMUFUSE_SANITIZE=address -DIMUFUSE_BUILD_BENCHMARKS=OFF >/dev/null
+  # The DDS tests and their listeners, as far as this build has them (Cyclone
+  # DDS, and Fast DDS for the second listener: install-deps.sh installs both).
+  asan_targets=$(cmake --build "$root/asan" --target help)
+  for t in imufuse_dds_tests imufuse_cyclone_listener imufuse_fastdds_listener; do
+    grep -qx "\.\.\. $t" <<<"$asan_targets" && test_targets="$test_targets $t"
+  done
   # shellcheck disable=SC2086
   cmake --build "$root/asan" -j "$jobs" --target $test_targets
   step "ASan+UBSan tests"

@@ -142,7 +142,13 @@ struct DdsConfig {
   bool reliable = false;          // false: ROS 2's sensor-data QoS (best effort)
   int depth = 5;                  // keep last
   bool has(DdsStream s) const { return streams & static_cast<unsigned>(s); }
+  bool operator==(const DdsConfig&) const = default;
 };
+
+// ROS 2's rule for a topic name (nullptr, or why not, to follow the key's
+// name), and a [dds] streams name as its DdsStream bit (none: not one).
+const char* ros_name_error(const std::string& name);
+std::optional<unsigned> dds_stream_bit(const std::string& name);
 
 // [daemon]: the process itself. `user` is the account a daemon started as
 // root becomes once its devices are open (imufused --allow-root keeps root).

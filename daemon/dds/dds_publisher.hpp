@@ -37,7 +37,13 @@ class DdsPublisher final : public SamplePublisher {
   config::DdsConfig config_;
   std::vector<SensorInfo> sensors_;
   std::string frame_id_;
-  dds_entity_t participant_ = 0;
+  // Deleting it deletes every topic and writer in it.
+  struct Participant {
+    dds_entity_t id = 0;
+    ~Participant() { reset(0); }
+    void reset(dds_entity_t e);
+  };
+  Participant participant_;
   dds_entity_t imu_ = 0, temperature_ = 0, diagnostics_ = 0;
   std::vector<dds_entity_t> sensor_imu_, sensor_mag_;  // 0: not published
   std::vector<std::array<double, fusion::kChannels>> sensor_variance_;
@@ -47,7 +53,9 @@ class DdsPublisher final : public SamplePublisher {
   MagneticFieldMsg mag_msg_{};
   TemperatureMsg temperature_msg_{};
   DiagnosticsMessage diagnostics_msg_;
-  std::uint64_t written_ = 0, write_errors_ = 0, diagnostics_written_ = 0;
+  // written_, write_errors_: every topic's writes; diagnostics_sent_: the
+  // DiagnosticArrays among them.
+  std::uint64_t written_ = 0, write_errors_ = 0, diagnostics_sent_ = 0, unregistered_ = 0;
 };
 
 }  // namespace imufuse::daemon::dds

@@ -49,7 +49,12 @@ void fill_imu(ImuMsg& m, const fusion::FusedSample& s, std::int64_t stamp_ns, co
   set_header(m.header, stamp_ns, frame_id);
   no_orientation(m);
   const auto v = [&](int c) { return or_nan((s.valid >> c) & 1u, s.channel(c)); };
-  const auto var = [&](int c) { return or_nan((s.valid >> c) & 1u, s.variance[c]); };
+  // A value without a variance (the firmware fused it, fusion = "firmware")
+  // gets 0, which sensor_msgs defines as "covariance unknown".
+  const auto var = [&](int c) {
+    if (!((s.valid >> c) & 1u)) return fusion::kNaN;
+    return std::isfinite(s.variance[c]) ? s.variance[c] : 0.0;
+  };
   m.angular_velocity = {v(0), v(1), v(2)};
   m.linear_acceleration = {v(3), v(4), v(5)};
   set_diagonal(m.angular_velocity_covariance, var(0), var(1), var(2));

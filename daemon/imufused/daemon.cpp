@@ -394,6 +394,7 @@ void Daemon::reload() {
     if (fresh.backend != config_.backend || fresh.sensors.size() != config_.sensors.size() ||
         fresh.rate_hz != config_.rate_hz)
       log_warning("SIGHUP: backend, sensors and rate changes take effect only after a restart");
+    if (fresh.dds != config_.dds) log_warning("SIGHUP: [dds] changes take effect only after a restart");
     log_info("reloaded %s: gyro %g Hz, accel %g Hz, decimate %d, mirror %g Hz", options_.config_path->c_str(),
              settings().gyro_bandwidth_hz, settings().accel_bandwidth_hz, fresh.socket.decimate,
              config_.mirror.rate_hz);

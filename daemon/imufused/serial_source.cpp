@@ -305,6 +305,9 @@ bool SerialSource::device_fused(fusion::FusedSample& out) {
   for (int c = 0; c < fusion::kChannels; ++c) {
     out.channel(c) = static_cast<fusion::Real>(m.fused[static_cast<std::size_t>(c)]);
     out.used_per_channel[static_cast<std::size_t>(c)] = used;
+    // The frame carries no variance, and the host's filter is not the one
+    // that made these values: none rather than another filter's.
+    out.variance[static_cast<std::size_t>(c)] = fusion::kNaN;
   }
   // A frame without the fused block (the firmware not yet set up again after
   // a restart): no output this sample rather than the daemon's own.

@@ -37,7 +37,7 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
       } else {
         const Real nd = config.noise_density[i][c];
         if (!(nd > 0) || !std::isfinite(nd)) return PipelineError::NoiseDensity;
-        r[i * n + i] = nd * nd * fs;
+        r[i * n + i] = per_sample_variance(config, i, c);
       }
       variance[i][c] = r[i * n + i];
     }

@@ -2,7 +2,7 @@
 # daemon's topics read by two independent DDS implementations, Cyclone DDS
 # (the daemon's own) and eProsima Fast DDS (when Debian's libfastrtps-dev and
 # fastddsgen are there), all on the loopback (cyclonedds-loopback.xml).
-add_executable(imufuse_cyclone_listener cyclone_imu_listener.cpp)
+add_executable(imufuse_cyclone_listener cyclone_listener.cpp)
 target_link_libraries(imufuse_cyclone_listener PRIVATE imufuse_ros_types Boost::program_options)
 imufuse_warnings(imufuse_cyclone_listener)
 

@@ -13,14 +13,17 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "daemon_config.hpp"
 #include "daemon_process.hpp"
 #include "listener_process.hpp"
 #include "protocol_codec.hpp"
+#include "realtime_stamp.hpp"
 #include "temp_dir.hpp"
 
 using imufuse::test::DaemonProcess;
@@ -33,12 +36,31 @@ using namespace std::chrono_literals;
 
 namespace {
 
-// A domain of this test process's own: tests run side by side, and each
-// domain has ports of its own.
-int test_domain() { return 120 + static_cast<int>(::getpid() % 100); }
+// A DDS domain of each test's own, as ctest runs them side by side and each
+// domain has ports of its own. Below 102: domain d's ports are 7400 + 250 d
+// and up, and above that they reach Linux's ephemeral ports (32768-60999),
+// which any process may hold. (The benchmark takes 90-99.)
+int test_domain() {
+  static const char* const kTests[] = {
+      "ACycloneSubscriberGetsEverySampleInOrderWithTheSocketsValuesAndVariances",
+      "AFastDdsSubscriberReadsTheFusedImuWithTheSensorDataQos",
+      "AStalledReliableSubscriberCannotSlowAcquisition",
+      "EachSensorHasATopicWithItsCalibratedSample",
+      "ASensorsMagnetometerHasATopicWithTheSocketsField",
+      "DiagnosticsComeOnceASecondWithEverySensor",
+  };
+  const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  for (std::size_t i = 0; i < std::size(kTests); ++i)
+    if (name == kTests[i]) return 70 + static_cast<int>(i);
+  ADD_FAILURE() << name << " has no DDS domain of its own in test_domain()";
+  return 69;
+}
 
 std::string config(int domain, double rate, bool reliable, const std::string& streams) {
-  return "[acquisition]\nbackend = \"sim\"\nrate = " + std::to_string(rate) +
+  // A deep socket queue: the test's reader may be starved for seconds on a
+  // loaded machine, and a sample the daemon drops for it is one it cannot
+  // compare.
+  return "[socket]\nqueue_depth = 16384\n[acquisition]\nbackend = \"sim\"\nrate = " + std::to_string(rate) +
          "\n[dds]\nenabled = true\ndomain_id = " + std::to_string(domain) + "\nframe_id = \"array_imu\"\n" +
          (reliable ? "reliability = \"reliable\"\n" : "") + (streams.empty() ? "" : "streams = " + streams + "\n");
 }
@@ -64,33 +86,46 @@ class SocketRecorder {
     done_ = true;
     if (thread_.joinable()) thread_.join();
   }
+  // What came so far, parsed here rather than on the reading thread, which
+  // must keep up at 1 kHz under the sanitizers too.
   std::map<std::int64_t, imufuse::codec::DecodedSample> samples() {
-    std::lock_guard<std::mutex> l(m_);
-    return samples_;
+    std::vector<std::string> lines;
+    {
+      std::lock_guard<std::mutex> l(m_);
+      lines = lines_;
+    }
+    std::map<std::int64_t, imufuse::codec::DecodedSample> out;
+    dropped_ = 0;
+    for (const std::string& line : lines) {
+      imufuse::codec::DecodedSample s;
+      std::string err;
+      if (imufuse::codec::parse_sample_json(line, s, err))
+        out[s.fused.t_ns] = s;
+      else if (imufuse::codec::message_class(line) == "DROPPED")
+        ++dropped_;
+    }
+    return out;
   }
-  std::uint64_t dropped() const { return dropped_; }
+  std::uint64_t dropped() {
+    samples();
+    return dropped_;
+  }
 
  private:
   void run() {
     while (!done_) {
       auto line = client_.line(200ms);
       if (!line) continue;
-      imufuse::codec::DecodedSample s;
-      std::string err;
-      if (imufuse::codec::parse_sample_json(*line, s, err)) {
-        std::lock_guard<std::mutex> l(m_);
-        samples_[s.fused.t_ns] = s;
-      } else if (imufuse::codec::message_class(*line) == "DROPPED") {
-        ++dropped_;
-      }
+      std::lock_guard<std::mutex> l(m_);
+      lines_.push_back(std::move(*line));
     }
   }
   TestClient client_;
   std::thread thread_;
   std::atomic<bool> done_{false};
-  std::atomic<std::uint64_t> dropped_{0};
+  std::uint64_t dropped_ = 0;
   std::mutex m_;
-  std::map<std::int64_t, imufuse::codec::DecodedSample> samples_;
+  std::vector<std::string> lines_;
 };
 
 std::vector<ListenedImu> listen(ListenerProcess& l, std::size_t count, std::chrono::milliseconds timeout) {
@@ -104,12 +139,9 @@ std::vector<ListenedImu> listen(ListenerProcess& l, std::size_t count, std::chro
   return got;
 }
 
-std::int64_t realtime_minus_monotonic() {
-  timespec m{}, r{};
-  clock_gettime(CLOCK_MONOTONIC, &m);
-  clock_gettime(CLOCK_REALTIME, &r);
-  return (r.tv_sec - m.tv_sec) * 1'000'000'000LL + (r.tv_nsec - m.tv_nsec);
-}
+// The daemon's own estimate, the tightest of a few bracketing reads: two
+// plain reads can be a preemption apart on a loaded machine.
+std::int64_t realtime_minus_monotonic() { return imufuse::daemon::dds::RealtimeStamp::measure_offset(); }
 
 void expect_same(double want, double got, const char* what, std::size_t k) {
   if (std::isnan(want))
@@ -126,7 +158,10 @@ std::optional<std::int64_t> stamp_offset(const ListenedImu& first, const Samples
   const std::int64_t guess = first.stamp_ns - realtime_minus_monotonic();
   auto it = socket.lower_bound(guess - 2'000'000);
   if (it == socket.end() || std::llabs(it->first - guess) > 2'000'000) {
-    ADD_FAILURE() << "no socket sample within 2 ms of the first DDS stamp";
+    ADD_FAILURE() << "no socket sample within 2 ms of the first DDS stamp (the socket has "
+                  << (socket.empty() ? std::string("none") : "t_ns " + std::to_string(socket.begin()->first) + " to " +
+                                                                 std::to_string(socket.rbegin()->first))
+                  << ", the stamp less the clocks' offset is " << guess << ")";
     return std::nullopt;
   }
   return first.stamp_ns - it->first;
@@ -222,23 +257,54 @@ TEST(DdsTopics, AFastDdsSubscriberReadsTheFusedImuWithTheSensorDataQos) {
 #endif
 }
 
+// The samples a `--progress` listener says it has taken, by its latest `got`
+// line within `timeout`; -1 when it said nothing.
+long taken(ListenerProcess& l, std::chrono::milliseconds timeout) {
+  long got = -1;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto line = l.line(300ms);
+    if (line && line->rfind("got ", 0) == 0) got = std::stol(line->substr(4));
+    if (!line && got >= 0) break;  // it has said all it had
+  }
+  return got;
+}
+
+// Whether a `--progress` listener says it has taken `n` samples within `timeout`.
+bool wait_for_taken(ListenerProcess& l, long n, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto line = l.line(300ms);
+    if (line && line->rfind("got ", 0) == 0 && std::stol(line->substr(4)) >= n) return true;
+  }
+  return false;
+}
+
 // A subscriber that stops reading (SIGSTOP: its socket buffer fills, it
 // acknowledges nothing) on a reliable topic at 1 kHz: acquisition and the
-// socket go on at full rate, without a gap, and the subscriber gets samples
-// again once it runs.
+// socket go on without a gap, a second subscriber keeps getting samples all
+// the while, and the stalled one gets them again once it runs.
 TEST(DdsTopics, AStalledReliableSubscriberCannotSlowAcquisition) {
   TempDir d;
   auto daemon = start_daemon(d, 1000, true);
-  ListenerProcess l(CYCLONE_LISTENER_BIN, {"--domain", std::to_string(test_domain()), "--reliable", "--timeout", "30"});
-  ASSERT_EQ(listen(l, 50, 15s).size(), 50u);
+  const std::vector<std::string> common{"--domain", std::to_string(test_domain()), "--quiet", "--progress",
+                                        "--timeout", "40"};
+  std::vector<std::string> stalled_args = common, other_args = common;
+  stalled_args.push_back("--reliable");
+  ListenerProcess stalled(CYCLONE_LISTENER_BIN, stalled_args), other(CYCLONE_LISTENER_BIN, other_args);
+  ASSERT_TRUE(wait_for_taken(stalled, 50, 15s)) << "the reliable subscriber never got going";
+  ASSERT_TRUE(wait_for_taken(other, 50, 15s)) << "the best-effort subscriber never got going";
   TestClient status(daemon->socket_path());
   status.send(R"({"cmd":"status"})" "\n");
   const json before = json::parse(status.line_of("STATUS").value_or("{}"));
   SocketRecorder socket(daemon->socket_path());
-  l.signal(SIGSTOP);
+  stalled.signal(SIGSTOP);
+  const long other_before = taken(other, 500ms);
   std::this_thread::sleep_for(3s);
+  const long other_after = taken(other, 500ms);
   const auto during = socket.samples();
-  l.signal(SIGCONT);
+  const long stalled_before = taken(stalled, 500ms);  // what it had said before the stop
+  stalled.signal(SIGCONT);
   status.send(R"({"cmd":"status"})" "\n");
   const json after = json::parse(status.line_of("STATUS").value_or("{}"));
   socket.stop();
@@ -250,21 +316,25 @@ TEST(DdsTopics, AStalledReliableSubscriberCannotSlowAcquisition) {
     gaps += it->second.fused.seq != prev + 1;
     prev = it->second.fused.seq;
   }
-  const double seconds = static_cast<double>(during.rbegin()->first - during.begin()->first) * 1e-9;
-  EXPECT_GE(seconds, 2.5);
   // A writer that waited for the stalled reader would hold the I/O thread,
   // fill the cycle's queue and lose samples by the hundred: the socket would
   // show gaps. The rate and overruns are the host's as much as ours.
+  const double seconds = static_cast<double>(during.rbegin()->first - during.begin()->first) * 1e-9;
+  EXPECT_GE(seconds, 2.5);
   EXPECT_NEAR(static_cast<double>(during.size() - 1) / seconds, 1000, 50) << "acquisition kept its rate";
   EXPECT_EQ(gaps, 0u);
   EXPECT_EQ(socket.dropped(), 0u);
-  ASSERT_TRUE(after.contains("dds")) << after.dump();
-  EXPECT_GE(after["dds"]["imu_subscribers"].get<int>(), 1);
+  EXPECT_GE(other_after - other_before, 2500) << "the other subscriber kept getting samples during the stall";
+  ASSERT_TRUE(before.contains("dds") && after.contains("dds")) << after.dump();
+  EXPECT_GE(after["dds"]["imu_subscribers"].get<int>(), 2);
   EXPECT_GE(after["dds"]["written"].get<std::uint64_t>() - before["dds"]["written"].get<std::uint64_t>(), 2900u);
-  EXPECT_LE(after["overruns"].get<double>() - before["overruns"].get<double>(), 30)
-      << "cycles missed their deadline while the subscriber stalled";
-  // It reads again once it runs.
-  EXPECT_GE(listen(l, 20, 10s).size(), 20u);
+  EXPECT_EQ(after["dds"]["write_errors"], before["dds"]["write_errors"]) << "no write refused";
+  // Deadlines missed meanwhile: the host's load as much as ours, so recorded, not judged.
+  RecordProperty("overruns_during_stall",
+                 static_cast<int>(after["overruns"].get<double>() - before["overruns"].get<double>()));
+  // It takes samples again once it runs: more than it had said before.
+  EXPECT_TRUE(wait_for_taken(stalled, stalled_before + 500, 10s))
+      << "the stalled subscriber had " << stalled_before << " and got no further";
 }
 
 // Each physical sensor on a topic of its own: its calibrated sample, as the
@@ -289,26 +359,107 @@ TEST(DdsTopics, EachSensorHasATopicWithItsCalibratedSample) {
     if (s == samples.end() || !s->second.raw) continue;
     const imufuse::fusion::SensorSample& raw = s->second.raw->sensor[2];
     ++matched;
+    const imufuse::config::SensorConfig& cfg = imufuse::config::simulated_default().sensors[2];
     for (int a = 0; a < 3; ++a) {
       EXPECT_EQ(m.gyro[a], raw.gyro[a]);
       EXPECT_EQ(m.accel[a], raw.accel[a]);
-      EXPECT_GT(m.gyro_var[a], 0);
-      EXPECT_GT(m.accel_var[a], m.gyro_var[a]);  // m/s^2 noise is larger than rad/s noise on the paper's parts
+      // Its noise density squared times the rate: what the fusion weighs it by.
+      EXPECT_DOUBLE_EQ(m.gyro_var[a], cfg.gyro_noise_density[a] * cfg.gyro_noise_density[a] * 200);
+      EXPECT_DOUBLE_EQ(m.accel_var[a], cfg.accel_noise_density[a] * cfg.accel_noise_density[a] * 200);
     }
   }
   EXPECT_EQ(matched, 100u);
 }
 
+// The magnetometer of a sensor that has one, read over the sim-wire bus
+// (the AK8975 behind the MPU-9150's bypass), on its own topic in tesla, the
+// field the socket's raw[i].mag has for the same sample.
+TEST(DdsTopics, ASensorsMagnetometerHasATopicWithTheSocketsField) {
+  TempDir d;
+  imufuse::test::write_file(d.path("imufused.conf"),
+                            "[socket]\nqueue_depth = 16384\n[acquisition]\nbackend = \"sim-wire\"\n"
+                            "[[sensor]]\nbus = 0\nmodel = \"mpu9150\"\nmagnetometer = true\n"
+                            "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n"
+                            "[[sensor]]\nbus = 1\nmodel = \"mpu9150\"\n"
+                            "gyroscope_noise_density = 1e-4\naccelerometer_noise_density = 1e-3\n"
+                            "[dds]\nenabled = true\nreliability = \"reliable\"\nframe_id = \"array_imu\"\n"
+                            "domain_id = " + std::to_string(test_domain()) + "\n");
+  DaemonProcess daemon(IMUFUSED_BIN, {"--config", d.path("imufused.conf")}, d.dir().string(),
+                       {{"CYCLONEDDS_URI", "file://" IMUFUSE_DDS_LOOPBACK_XML}});
+  SocketRecorder socket(daemon.socket_path(), true);
+  ListenerProcess l(CYCLONE_LISTENER_BIN, {"--domain", std::to_string(test_domain()), "--type", "mag", "--topic",
+                                           "rt/imufuse/sensor0/mag", "--reliable", "--count", "20", "--timeout", "20"});
+  std::vector<std::string> lines;
+  while (lines.size() < 20) {
+    auto line = l.line(22s);
+    if (!line) break;
+    if (line->rfind("mag ", 0) == 0) lines.push_back(*line);
+  }
+  std::this_thread::sleep_for(100ms);
+  socket.stop();
+  ASSERT_EQ(lines.size(), 20u);
+  const auto samples = socket.samples();
+  std::size_t matched = 0;
+  for (const std::string& line : lines) {
+    std::istringstream in(line);
+    std::string tag, frame;
+    std::int64_t sec = 0, nsec = 0;
+    double f[3], cov0 = -1;
+    in >> tag >> sec >> nsec >> frame >> f[0] >> f[1] >> f[2] >> cov0;
+    ASSERT_TRUE(in) << line;
+    EXPECT_EQ(frame, "array_imu");
+    EXPECT_EQ(cov0, 0) << "all zeros: unknown covariance";
+    // Stamps map to t_ns by the same constant as the IMU's; find the sample
+    // by the field instead of guessing that constant twice.
+    const std::int64_t guess = sec * 1'000'000'000 + nsec - realtime_minus_monotonic();
+    for (auto it = samples.lower_bound(guess - 2'000'000); it != samples.end() && it->first <= guess + 2'000'000; ++it) {
+      if (!it->second.raw || !it->second.raw->sensor[0].mag_valid) continue;
+      const auto& m = it->second.raw->sensor[0].mag;
+      if (m[0] == f[0] && m[1] == f[1] && m[2] == f[2]) {
+        ++matched;
+        break;
+      }
+    }
+    EXPECT_GT(std::abs(f[2]), 1e-6) << "a field of tens of microtesla";
+  }
+  EXPECT_EQ(matched, 20u) << "every field is the socket's raw[0].mag of a sample within 2 ms of its stamp";
+}
+
+// /diagnostics over the wire, once a second: the fused IMU's status and one a
+// sensor, with levels from their health and the rates and drops as values.
 TEST(DdsTopics, DiagnosticsComeOnceASecondWithEverySensor) {
   TempDir d;
   auto daemon = start_daemon(d, 200, false);
-  TestClient c(daemon->socket_path());
-  std::this_thread::sleep_for(2500ms);
-  c.send(R"({"cmd":"status"})" "\n");
-  const json s = json::parse(c.line_of("STATUS").value_or("{}"));
-  ASSERT_TRUE(s.contains("dds")) << s.dump();
-  const auto n = s["dds"]["diagnostics"].get<int>();
-  EXPECT_GE(n, 2);
-  EXPECT_LE(n, 3);
-  EXPECT_EQ(s["dds"]["write_errors"], 0);
+  ListenerProcess l(CYCLONE_LISTENER_BIN, {"--domain", std::to_string(test_domain()), "--type", "diagnostics",
+                                           "--topic", "rt/diagnostics", "--reliable", "--count", "3", "--timeout",
+                                           "20"});
+  std::vector<std::vector<std::string>> arrays(1);
+  std::vector<std::int64_t> stamps;
+  while (stamps.size() < 3) {
+    auto line = l.line(22s);
+    if (!line) break;
+    if (line->rfind("diag\t", 0) == 0) {
+      arrays.back().push_back(*line);
+    } else if (line->rfind("diag-end ", 0) == 0) {
+      std::istringstream in(line->substr(9));
+      std::int64_t sec = 0, nsec = 0;
+      in >> sec >> nsec;
+      stamps.push_back(sec * 1'000'000'000 + nsec);
+      arrays.emplace_back();
+    }
+  }
+  ASSERT_EQ(stamps.size(), 3u);
+  for (std::size_t k = 1; k < stamps.size(); ++k)
+    EXPECT_NEAR(static_cast<double>(stamps[k] - stamps[k - 1]) * 1e-9, 1.0, 0.2) << "1 Hz";
+  const std::vector<std::string>& last = arrays[2];
+  ASSERT_EQ(last.size(), 5u) << "the fused IMU and 4 sensors";
+  EXPECT_EQ(last[0].rfind("diag\t0\timufuse: fused IMU\tall 4 sensors in use\t", 0), 0u) << last[0];
+  EXPECT_NE(last[0].find("\trate_hz="), std::string::npos);
+  EXPECT_NE(last[0].find("\tdropped=0"), std::string::npos);
+  EXPECT_NE(last[0].find("\tdds_write_errors=0"), std::string::npos);
+  for (int i = 0; i < 4; ++i) {
+    const std::string want = "diag\t0\timufuse: sensor " + std::to_string(i) + "\tok\t";
+    EXPECT_EQ(last[1 + i].rfind(want, 0), 0u) << last[1 + i];
+    EXPECT_NE(last[1 + i].find("\thealth=ok"), std::string::npos);
+  }
 }

@@ -405,4 +405,9 @@ TEST(Config, DdsRefusesWhatRos2CouldNotName) {
   EXPECT_EQ(error_of("[dds]\nreliability = \"sometimes\"\n"),
             "test.conf:2:15: dds.reliability: 'sometimes' is not one of: best_effort, reliable");
   EXPECT_EQ(error_of("[dds]\nqos = 1\n"), "test.conf:2:1: dds.qos: unknown key");
+  EXPECT_EQ(error_of("[dds]\ntopic_prefix = \"" + std::string(201, 'a') + "\"\n"),
+            "test.conf:2:16: dds.topic_prefix: longer than 200 characters");
+  EXPECT_EQ(ros_name_error("robot_1/imu_array"), nullptr);
+  EXPECT_EQ(dds_stream_bit("diagnostics"), static_cast<unsigned>(DdsStream::Diagnostics));
+  EXPECT_FALSE(dds_stream_bit("Imu"));  // names are exact
 }

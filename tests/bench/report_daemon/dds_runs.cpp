@@ -28,7 +28,8 @@ using namespace std::chrono_literals;
 constexpr double kRate = 1000;
 constexpr double kExtraCallsTarget = 2;  // issue 16: at most 2 more a sample
 
-int bench_domain() { return 200 + static_cast<int>(::getpid() % 30); }
+// Below 102 (see tests/dds/test_dds_topics.cpp), apart from the tests' 70-75.
+int bench_domain() { return 90 + static_cast<int>(::getpid() % 10); }
 
 std::unique_ptr<test::DaemonProcess> start(const Options& o, const std::string& scratch, bool dds) {
   const std::string conf = scratch + (dds ? "/imufused-dds.conf" : "/imufused-nodds.conf");

@@ -58,6 +58,14 @@ enum class PipelineError : std::uint8_t {
   Health,           // a health threshold out of range (health_config_error() says which)
 };
 const char* pipeline_error_string(PipelineError e);
+
+// Sensor i's per-sample measurement variance on channel c as the fusion
+// weighs it (r_ii = R_ii fs; from the noise density when R is diagonal).
+inline Real per_sample_variance(const PipelineConfig& c, int i, int channel) {
+  if (c.full_covariance[channel]) return c.covariance[channel][i * c.n_sensors + i] * c.rate_hz;
+  const Real nd = c.noise_density[i][channel];
+  return nd * nd * c.rate_hz;
+}
 // For PipelineError::Health: which threshold (nullptr when the config is fine).
 inline const char* health_config_error(const PipelineConfig& c) { return SensorHealthModel::config_error(c.gate); }
 
