@@ -226,6 +226,8 @@ TEST(SerialBackend, TheFirmwaresOwnFusionIsPassedThrough) {
     EXPECT_EQ(j["used"], 15) << *l;
     EXPECT_NEAR(j["accel"][2].get<double>(), 9.80665, 0.05) << "the firmware's fusion, uncalibrated\n" << *l;
     EXPECT_NEAR(j["raw"][1]["accel"][2].get<double>(), 8.80665, 0.1) << "the daemon's calibration\n" << *l;
+    // The firmware sends no variance, and the daemon's filter did not make these values.
+    EXPECT_TRUE(j["var"]["accel"][2].is_null()) << *l;
   }
   // A retune goes to the firmware too, which takes it.
   TestClient admin(p.socket_path());
