@@ -29,6 +29,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <mutex>
@@ -257,12 +258,15 @@ int run(const Options& opt) {
         std::cerr << kProgram << ": cannot " << failed << '\n';
     }
 
-    // Deleting the reader waits for its listener callbacks to return, so
-    // `listener` outlives every use of it.
-    participant->delete_contained_entities();
-    factory->delete_participant(participant);
+    // No teardown: Debian's Fast DDS 2.9 (built with statistics) frees its
+    // StatisticsReaderImpl through a base of another size when a reader is
+    // deleted, which ASan reports (new-delete-type-mismatch) in the
+    // sanitizer run. The process ends here, its threads and callbacks with
+    // it, so nothing can use `listener` after its scope.
     fdds::Log::Flush();
-    return status;
+    std::fflush(stdout);
+    std::cout.flush();
+    std::_Exit(status);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -35,6 +36,10 @@ ListenerProcess::ListenerProcess(const std::string& binary, const std::vector<st
   pid_ = ::fork();
   if (pid_ < 0) throw std::runtime_error("fork");
   if (pid_ == 0) {
+    // A test that aborts (a failed ASSERT in a sanitizer run, a ctest
+    // timeout) must not leave this child running into the next test.
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() == 1) ::_exit(127);
     ::dup2(p[1], 1);
     ::setenv("CYCLONEDDS_URI", "file://" IMUFUSE_DDS_LOOPBACK_XML, 1);
     std::vector<char*> argv{const_cast<char*>(binary.c_str())};

@@ -79,6 +79,10 @@ class SocketRecorder {
  public:
   explicit SocketRecorder(const std::string& socket, bool raw = false) : client_(socket) {
     client_.send(raw ? R"({"cmd":"watch","format":"json","raw":true})" "\n" : R"({"cmd":"watch","format":"json"})" "\n");
+    // Watching once the daemon says so and a first sample is in: what DDS
+    // delivers after this, the socket has too.
+    EXPECT_TRUE(client_.line_of("WATCH", 5000ms)) << "the daemon did not acknowledge the watch";
+    if (auto first = client_.line_of("IMU", 5000ms)) lines_.push_back(std::move(*first));
     thread_ = std::thread([this] { run(); });
   }
   ~SocketRecorder() { stop(); }
@@ -150,26 +154,36 @@ void expect_same(double want, double got, const char* what, std::size_t k) {
     EXPECT_EQ(want, got) << what << " of sample " << k;  // to the bit: both print round-trip forms
 }
 
-// The first sample tells the offset of the stamps to t_ns: the socket sample
-// nearest its stamp on this process's reading of the two clocks (samples are
-// 5 ms apart, the reading is good to microseconds).
-template <class Samples>
-std::optional<std::int64_t> stamp_offset(const ListenedImu& first, const Samples& socket) {
-  const std::int64_t guess = first.stamp_ns - realtime_minus_monotonic();
-  auto it = socket.lower_bound(guess - 2'000'000);
-  if (it == socket.end() || std::llabs(it->first - guess) > 2'000'000) {
-    ADD_FAILURE() << "no socket sample within 2 ms of the first DDS stamp (the socket has "
-                  << (socket.empty() ? std::string("none") : "t_ns " + std::to_string(socket.begin()->first) + " to " +
-                                                                 std::to_string(socket.rbegin()->first))
-                  << ", the stamp less the clocks' offset is " << guess << ")";
-    return std::nullopt;
+// The offset of the stamps to t_ns, from the first DDS sample that can be
+// told for sure: the socket sample within 3 ms of its stamp on this
+// process's reading of the clocks whose gyro is the same to the bit. (The
+// first DDS samples of a reliable reader can be the writer's kept history,
+// from before the socket watched.) `gyro_of` picks what to compare.
+template <class Samples, class GyroOf>
+std::optional<std::int64_t> stamp_offset(const std::vector<ListenedImu>& dds, const Samples& socket, GyroOf gyro_of) {
+  const std::int64_t clocks = realtime_minus_monotonic();
+  for (const ListenedImu& m : dds) {
+    const std::int64_t guess = m.stamp_ns - clocks;
+    for (auto it = socket.lower_bound(guess - 3'000'000); it != socket.end() && it->first <= guess + 3'000'000; ++it) {
+      const auto* g = gyro_of(it->second);
+      if (g && (*g)[0] == m.gyro[0] && (*g)[1] == m.gyro[1] && (*g)[2] == m.gyro[2]) return m.stamp_ns - it->first;
+    }
   }
-  return first.stamp_ns - it->first;
+  ADD_FAILURE() << "no DDS sample is a socket sample within 3 ms of its stamp (the socket has "
+                << (socket.empty() ? std::string("none")
+                                   : "t_ns " + std::to_string(socket.begin()->first) + " to " +
+                                         std::to_string(socket.rbegin()->first))
+                << "; the first stamp less the clocks' offset is " << dds.front().stamp_ns - clocks << ")";
+  return std::nullopt;
 }
+
+const imufuse::fusion::Vec3* fused_gyro(const imufuse::codec::DecodedSample& s) { return &s.fused.gyro; }
 
 // What both implementations must show: the DDS samples are the socket's,
 // each stamp the sample's t_ns plus one constant (the system clock's offset),
-// the values and variances to the bit, in order. Returns the socket seqs hit.
+// the values and variances to the bit, in order. Returns the socket seqs of
+// the DDS samples from the socket's first on; at most a writer history's
+// worth (5) may come from before it.
 std::vector<std::uint64_t> check_against_socket(const std::vector<ListenedImu>& dds,
                                                 const std::map<std::int64_t, imufuse::codec::DecodedSample>& socket) {
   std::vector<std::uint64_t> seqs;
@@ -177,12 +191,17 @@ std::vector<std::uint64_t> check_against_socket(const std::vector<ListenedImu>& 
     ADD_FAILURE() << dds.size() << " DDS samples, " << socket.size() << " socket samples";
     return seqs;
   }
-  const auto found = stamp_offset(dds.front(), socket);
+  const auto found = stamp_offset(dds, socket, fused_gyro);
   if (!found) return seqs;
   const std::int64_t offset = *found;
   EXPECT_NEAR(static_cast<double>(offset), static_cast<double>(realtime_minus_monotonic()), 1e6);
+  std::size_t before = 0;
   for (std::size_t k = 0; k < dds.size(); ++k) {
     const ListenedImu& m = dds[k];
+    if (m.stamp_ns - offset < socket.begin()->first) {
+      ++before;
+      continue;
+    }
     const auto s = socket.find(m.stamp_ns - offset);
     if (s == socket.end()) {
       ADD_FAILURE() << "DDS sample " << k << ": no socket sample at t_ns = stamp - offset";
@@ -200,11 +219,12 @@ std::vector<std::uint64_t> check_against_socket(const std::vector<ListenedImu>& 
       EXPECT_GT(m.gyro_var[a], 0);
     }
   }
+  EXPECT_LE(before, 5u) << "DDS samples from before the socket watched";
   return seqs;
 }
 
-void expect_consecutive(const std::vector<std::uint64_t>& seqs, std::size_t want) {
-  ASSERT_EQ(seqs.size(), want);
+void expect_consecutive(const std::vector<std::uint64_t>& seqs, std::size_t at_least) {
+  ASSERT_GE(seqs.size(), at_least);
   std::size_t gaps = 0, backwards = 0;
   for (std::size_t k = 1; k < seqs.size(); ++k) {
     gaps += seqs[k] != seqs[k - 1] + 1;
@@ -227,7 +247,7 @@ TEST(DdsTopics, ACycloneSubscriberGetsEverySampleInOrderWithTheSocketsValuesAndV
   socket.stop();
   EXPECT_EQ(l.wait(5s), 0);
   EXPECT_EQ(socket.dropped(), 0u);
-  expect_consecutive(check_against_socket(got, socket.samples()), 400);
+  expect_consecutive(check_against_socket(got, socket.samples()), 395);
 }
 
 TEST(DdsTopics, AFastDdsSubscriberReadsTheFusedImuWithTheSensorDataQos) {
@@ -244,7 +264,7 @@ TEST(DdsTopics, AFastDdsSubscriberReadsTheFusedImuWithTheSensorDataQos) {
   socket.stop();
   EXPECT_EQ(l.wait(5s), 0);
   const auto seqs = check_against_socket(got, socket.samples());
-  ASSERT_EQ(seqs.size(), 400u);
+  ASSERT_GE(seqs.size(), 395u);
   // Best effort on the loopback at 200 Hz loses nothing in practice; what
   // must hold whatever the load is order and no duplicates.
   std::size_t lost = 0;
@@ -350,16 +370,19 @@ TEST(DdsTopics, EachSensorHasATopicWithItsCalibratedSample) {
   socket.stop();
   ASSERT_EQ(got.size(), 100u);
   const auto samples = socket.samples();
-  const auto found = stamp_offset(got.front(), samples);
+  const auto found = stamp_offset(got, samples, [](const imufuse::codec::DecodedSample& s) {
+    return s.raw ? &s.raw->sensor[2].gyro : nullptr;
+  });
   ASSERT_TRUE(found);
   const std::int64_t offset = *found;
   std::size_t matched = 0;
+  const imufuse::config::DaemonConfig defaults = imufuse::config::simulated_default();
+  const imufuse::config::SensorConfig& cfg = defaults.sensors[2];
   for (const ListenedImu& m : got) {
     const auto s = samples.find(m.stamp_ns - offset);
     if (s == samples.end() || !s->second.raw) continue;
     const imufuse::fusion::SensorSample& raw = s->second.raw->sensor[2];
     ++matched;
-    const imufuse::config::SensorConfig& cfg = imufuse::config::simulated_default().sensors[2];
     for (int a = 0; a < 3; ++a) {
       EXPECT_EQ(m.gyro[a], raw.gyro[a]);
       EXPECT_EQ(m.accel[a], raw.accel[a]);
@@ -368,7 +391,10 @@ TEST(DdsTopics, EachSensorHasATopicWithItsCalibratedSample) {
       EXPECT_DOUBLE_EQ(m.accel_var[a], cfg.accel_noise_density[a] * cfg.accel_noise_density[a] * 200);
     }
   }
-  EXPECT_EQ(matched, 100u);
+  // All but what the writer kept from before the socket watched.
+  EXPECT_GE(matched, 95u) << "DDS t_ns " << got.front().stamp_ns - offset << " to " << got.back().stamp_ns - offset
+                          << ", the socket's " << samples.begin()->first << " to " << samples.rbegin()->first
+                          << " (" << samples.size() << ")";
 }
 
 // The magnetometer of a sensor that has one, read over the sim-wire bus
@@ -399,7 +425,8 @@ TEST(DdsTopics, ASensorsMagnetometerHasATopicWithTheSocketsField) {
   socket.stop();
   ASSERT_EQ(lines.size(), 20u);
   const auto samples = socket.samples();
-  std::size_t matched = 0;
+  ASSERT_FALSE(samples.empty());
+  std::size_t matched = 0, before = 0;
   for (const std::string& line : lines) {
     std::istringstream in(line);
     std::string tag, frame;
@@ -412,7 +439,11 @@ TEST(DdsTopics, ASensorsMagnetometerHasATopicWithTheSocketsField) {
     // Stamps map to t_ns by the same constant as the IMU's; find the sample
     // by the field instead of guessing that constant twice.
     const std::int64_t guess = sec * 1'000'000'000 + nsec - realtime_minus_monotonic();
-    for (auto it = samples.lower_bound(guess - 2'000'000); it != samples.end() && it->first <= guess + 2'000'000; ++it) {
+    if (guess < samples.begin()->first - 3'000'000) {  // the writer's history, from before the socket watched
+      ++before;
+      continue;
+    }
+    for (auto it = samples.lower_bound(guess - 3'000'000); it != samples.end() && it->first <= guess + 3'000'000; ++it) {
       if (!it->second.raw || !it->second.raw->sensor[0].mag_valid) continue;
       const auto& m = it->second.raw->sensor[0].mag;
       if (m[0] == f[0] && m[1] == f[1] && m[2] == f[2]) {
@@ -422,7 +453,8 @@ TEST(DdsTopics, ASensorsMagnetometerHasATopicWithTheSocketsField) {
     }
     EXPECT_GT(std::abs(f[2]), 1e-6) << "a field of tens of microtesla";
   }
-  EXPECT_EQ(matched, 20u) << "every field is the socket's raw[0].mag of a sample within 2 ms of its stamp";
+  EXPECT_LE(before, 5u);
+  EXPECT_EQ(matched + before, 20u) << "every field is the socket's raw[0].mag of a sample within 3 ms of its stamp";
 }
 
 // /diagnostics over the wire, once a second: the fused IMU's status and one a
