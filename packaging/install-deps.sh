@@ -15,7 +15,8 @@
 # build; gcc-arm-none-eabi and its newlib and libstdc++ build the portable
 # cores and the LPC1768 firmware, and qemu-system-arm runs them on a Cortex-M3;
 # eProsima Fast DDS and its type generator build the second, independent DDS
-# subscriber of the ROS 2 tests (tests/dds/).
+# subscriber of the ROS 2 tests (tests/dds/); ccache keeps run-all.sh's
+# compilations between runs.
 set -eu
 
 BUILD_PACKAGES="
@@ -36,6 +37,7 @@ HOST_PACKAGES="
   debootstrap systemd-container
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
   libfastrtps-dev fastddsgen
+  ccache
 "
 if [ "${1:-}" = --build ]; then
   echo $BUILD_PACKAGES

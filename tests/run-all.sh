@@ -16,6 +16,7 @@
 # Our own code builds with -Wall -Wextra everywhere; here, and only here, with
 # IMUFUSE_WERROR=ON as well, so a warning fails CI but never a user's build.
 # BUILD_ROOT picks where the build trees go (default ./build); SANITIZERS=0 skips 3 to 5.
+# Compilations go through ccache when it is installed (IMUFUSE_CCACHE=0: not).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=${BUILD_ROOT:-build}
@@ -24,6 +25,22 @@ sanitizers=${SANITIZERS:-1}
 start=$(date +%s)
 
 step() { printf '\n== %s (%ds)\n' "$*" "$(( $(date +%s) - start ))"; }
+
+# Every compilation through ccache (install-deps.sh installs it), so that a
+# run recompiles only what changed since the last one, from any clone: paths
+# under this tree are hashed relative to it. As root (CI) the cache is kept
+# with the test trees in /var/cache/imufuse-tests, else in ccache's own
+# default. IMUFUSE_CCACHE=0 compiles everything afresh. (Objects' debug info
+# may name another clone's directories: these builds are tested, not shipped.)
+if [ "${IMUFUSE_CCACHE:-1}" = 1 ] && command -v ccache >/dev/null; then
+  if [ "$(id -u)" -eq 0 ]; then
+    export CCACHE_DIR=/var/cache/imufuse-tests/ccache-host
+    mkdir -p "$CCACHE_DIR"
+  fi
+  export CCACHE_BASEDIR=$PWD CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-6G}
+  export CMAKE_C_COMPILER_LAUNCHER=ccache CMAKE_CXX_COMPILER_LAUNCHER=ccache
+  ccache --zero-stats >/dev/null
+fi
 
 step "portable cores, no exceptions, no RTTI: host, then Cortex-M3"
 cmake -S . -B "$root/portable" -DIMUFUSE_PORTABLE_ONLY=ON -DIMUFUSE_WERROR=ON -DCMAKE_BUILD_TYPE=MinSizeRel >/dev/null
@@ -82,5 +99,8 @@ if [ "$sanitizers" = 1 ]; then
 
   step "fuzzing (libFuzzer with ASan+UBSan, ${FUZZ_SECONDS:-60} s a target)"
   JOBS=$jobs bash tests/fuzz/run-fuzzers.sh "$root/fuzz" "${FUZZ_SECONDS:-60}"
+fi
+if [ -n "${CMAKE_CXX_COMPILER_LAUNCHER:-}" ]; then
+  echo "ccache: $(ccache --print-stats 2>/dev/null | awk -F'\t' '$1 == "direct_cache_hit" || $1 == "preprocessed_cache_hit" { h += $2 } $1 == "cache_miss" { m = $2 } END { printf "%d hits, %d misses", h, m }')"
 fi
 step "all passed"

@@ -48,17 +48,26 @@ std::pair<int, std::string> run_client(const std::string& args) {
 
 // Polls until a fresh connection gets a VERSION with rate > 0 (the daemon
 // is running for real), or the time is up.
-bool wait_running(const std::string& sock, std::chrono::milliseconds limit) {
+// Until the daemon answers VERSION (with a rate, when `running`): a daemon
+// that fails its start removes its socket and binds it again in standby, so
+// a connection in between finds no file.
+bool wait_version(const std::string& sock, std::chrono::milliseconds limit, bool running) {
   const auto end = std::chrono::steady_clock::now() + limit;
   while (std::chrono::steady_clock::now() < end) {
     if (fs::exists(sock)) {
-      TestClient c(sock);
-      if (auto v = c.line_of("VERSION", 1000ms); v && json::parse(*v)["rate"].get<double>() > 0) return true;
+      try {
+        TestClient c(sock);
+        if (auto v = c.line_of("VERSION", 1000ms); v && (!running || json::parse(*v)["rate"].get<double>() > 0))
+          return true;
+      } catch (const std::exception&) {
+        // the socket went between the check and the connect
+      }
     }
     std::this_thread::sleep_for(50ms);
   }
   return false;
 }
+bool wait_running(const std::string& sock, std::chrono::milliseconds limit) { return wait_version(sock, limit, true); }
 
 }  // namespace
 
@@ -68,6 +77,7 @@ TEST(Standby, AnUnconfiguredBoardAnswersEveryClientWithTheKeyAndTheFix) {
   NotifyListener n(d.path("notify"));
   DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("t.conf"), "--standby-on-error"}, d.dir().string(),
                   {{"NOTIFY_SOCKET", d.path("notify")}, {"WATCHDOG_USEC", "400000"}});
+  ASSERT_TRUE(wait_version(p.socket_path(), 15s, false)) << p.log();
   TestClient c(p.socket_path());
   auto v = c.line_of("VERSION");
   ASSERT_TRUE(v) << p.log();
@@ -107,6 +117,7 @@ TEST(Standby, AConfigThatDoesNotParseNamesItsLine) {
   TempDir d;
   imufuse::test::write_file(d.path("t.conf"), "[acquisition]\nrate = \"fast\"\n");
   DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("t.conf"), "--standby-on-error"}, d.dir().string());
+  ASSERT_TRUE(wait_version(p.socket_path(), 15s, false)) << p.log();
   TestClient c(p.socket_path());
   ASSERT_TRUE(c.line_of("VERSION")) << p.log();
   c.send("{\"cmd\":\"status\"}\n");
@@ -121,10 +132,7 @@ TEST(Standby, ReloadStartsTheFixedConfigInPlace) {
   TempDir d;
   imufuse::test::write_file(d.path("t.conf"), kNoChip);
   DaemonProcess p(IMUFUSED_BIN, {"--config", d.path("t.conf"), "--standby-on-error"}, d.dir().string());
-  {
-    TestClient c(p.socket_path());
-    ASSERT_TRUE(c.line_of("VERSION")) << p.log();
-  }
+  ASSERT_TRUE(wait_version(p.socket_path(), 15s, false)) << p.log();
   // Still broken: SIGHUP gives standby again, with the same pid.
   p.signal(SIGHUP);
   std::this_thread::sleep_for(500ms);
