@@ -53,7 +53,8 @@ Daemon::Daemon(config::DaemonConfig config, DaemonOptions options)
   }
   if (options_.rate_hz) config_.rate_hz = *options_.rate_hz;
 
-  fusion::PipelineConfig pc = config::to_pipeline_config(config_);
+  pipeline_config_ = config::to_pipeline_config(config_);
+  const fusion::PipelineConfig& pc = pipeline_config_;
   if (auto e = pipeline_.configure(pc); e != fusion::PipelineError::None)
     throw config::ConfigError(config_.source + ": fusion: " + fusion::pipeline_error_string(e));
   gyro_tuning_ = pc.gyro;
@@ -307,7 +308,7 @@ std::string Daemon::apply_set(const codec::SetCommand& set) {
 
 codec::FilterSettings Daemon::settings() const {
   codec::FilterSettings s;
-  const auto& pc = pipeline_.config();  // constant after start-up except the tunings, which we keep here
+  const auto& pc = pipeline_config_;  // constant after start-up except the tunings, which we keep here
   s.gyro_bandwidth_hz = nominal_bandwidth(gyro_tuning_, pc, 0);
   s.accel_bandwidth_hz = nominal_bandwidth(accel_tuning_, pc, 3);
   s.decimate = server_->decimate();

@@ -72,6 +72,7 @@ class Daemon final : public SessionHost {
   DaemonOptions options_;
   boost::asio::io_context io_;
   std::unique_ptr<AcquisitionSource> source_;
+  fusion::PipelineConfig pipeline_config_;  // what pipeline_ was configured with
   fusion::Pipeline pipeline_;
   std::unique_ptr<AcquisitionLoop> loop_;
   std::unique_ptr<Server> server_;

@@ -64,9 +64,11 @@ std::uint64_t MpuDriver::step(std::uint64_t now_ns) {
     case MpuState::wait_reset: return do_identify(now_ns);
     case MpuState::configure: return do_configure(now_ns);
     case MpuState::magnetometer: return do_magnetometer(now_ns);
-    case MpuState::running:
-      read(last_);
+    case MpuState::running: {
+      MpuSample sample;  // the caller that wants it calls read()
+      read(sample);
       return now_ns + period_ns();
+    }
   }
   return kNever;
 }

@@ -268,7 +268,10 @@ FrameReader::Got FrameReader::fail(FrameError e) {
     case FrameError::cobs: ++counters_.cobs; break;
     case FrameError::crc: ++counters_.crc; break;
     case FrameError::too_long: ++counters_.too_long; break;
-    case FrameError::malformed: ++counters_.malformed; break;
+    case FrameError::malformed:
+      ++counters_.malformed;
+      last_ = std::monostate{};  // it was parsed into, in part
+      break;
     case FrameError::none: break;
   }
   return Got::error;
@@ -297,19 +300,19 @@ FrameReader::Got FrameReader::finish() {
   if (crc16_ccitt_false(payload) != crc) return fail(FrameError::crc);
   switch (payload[0]) {
     case kSamples:
-      if (!parse_samples(payload, samples_)) return fail(FrameError::malformed);
+      if (!parse_samples(payload, last_.emplace<SampleFrame>())) return fail(FrameError::malformed);
       ++counters_.frames;
       return Got::samples;
     case kCommand:
-      if (!parse_command(payload, command_)) return fail(FrameError::malformed);
+      if (!parse_command(payload, last_.emplace<Command>())) return fail(FrameError::malformed);
       ++counters_.frames;
       return Got::command;
     case kAck:
-      if (!parse_ack(payload, ack_)) return fail(FrameError::malformed);
+      if (!parse_ack(payload, last_.emplace<Ack>())) return fail(FrameError::malformed);
       ++counters_.frames;
       return Got::ack;
     case kCounters:
-      if (!parse_counters(payload, counters_frame_)) return fail(FrameError::malformed);
+      if (!parse_counters(payload, last_.emplace<CountersFrame>())) return fail(FrameError::malformed);
       ++counters_.frames;
       return Got::counters;
     default: return fail(FrameError::malformed);

@@ -57,7 +57,8 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
   if (config.lever_arm && !lever.configure(fs, config.angular_accel_cutoff_hz))
     return PipelineError::LeverArm;
 
-  config_ = config;
+  kept_ = Kept{n, fs, config.method, config.discretization, config.gyro, config.accel, config.full_covariance,
+               config.lever_arm, config.calibration};
   fusion_ = fusion;
   filters_ = filters;
   lever_ = lever;
@@ -75,9 +76,9 @@ void Pipeline::reset() {
 }
 
 void Pipeline::push_noise(std::uint8_t channels) {
-  const int n = config_.n_sensors;
+  const int n = kept_.n_sensors;
   for (int c = 0; c < kChannels; ++c) {
-    if (!((channels >> c) & 1u) || config_.full_covariance[c]) continue;
+    if (!((channels >> c) & 1u) || kept_.full_covariance[c]) continue;
     Real r[kMaxSensors * kMaxSensors] = {};
     const Real* v = health_.variances(c);
     for (int i = 0; i < n; ++i) r[i * n + i] = v[i];
@@ -86,17 +87,17 @@ void Pipeline::push_noise(std::uint8_t channels) {
 }
 
 bool Pipeline::set_tuning(SensorType type, FilterTuning tuning) {
-  if (config_.method == Method::Average) return false;
+  if (kept_.method == Method::Average) return false;
   const int first = static_cast<int>(type) * kAxes;
   SteadyStateFilter probe;
-  if (!probe.configure(tuning, config_.discretization, config_.rate_hz)) return false;
+  if (!probe.configure(tuning, kept_.discretization, kept_.rate_hz)) return false;
   for (int c = first; c < first + kAxes; ++c) filters_[c].retune(tuning);
-  (type == SensorType::Gyro ? config_.gyro : config_.accel) = tuning;
+  (type == SensorType::Gyro ? kept_.gyro : kept_.accel) = tuning;
   return true;
 }
 
 FilterTuning Pipeline::tuning(SensorType type) const {
-  return type == SensorType::Gyro ? config_.gyro : config_.accel;
+  return type == SensorType::Gyro ? kept_.gyro : kept_.accel;
 }
 
 void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
@@ -116,7 +117,7 @@ void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
 }
 
 void Pipeline::process(const ArraySample& in, FusedSample& out) {
-  const int n = config_.n_sensors;
+  const int n = kept_.n_sensors;
   calibrated_.t_ns = in.t_ns;
   calibrated_.n_sensors = n;
   Real temp_sum = 0;
@@ -124,7 +125,7 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
   for (int i = 0; i < n; ++i) {
     const SensorSample& s = in.sensor[i];
     SensorSample& cal = calibrated_.sensor[i];
-    const SensorCalibration& k = config_.calibration[i];
+    const SensorCalibration& k = kept_.calibration[i];
     cal.temp = s.temp;
     cal.temp_valid = s.temp_valid;
     cal.mag_valid = s.mag_valid;
@@ -163,13 +164,13 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
   std::array<std::uint32_t, kChannels> masks{};
   push_noise(health_.evaluate(SensorType::Gyro, calibrated_, masks));
   for (int c = 0; c < kAxes; ++c) fuse_channel(c, masks[c], out);
-  if (config_.lever_arm) {
+  if (kept_.lever_arm) {
     // The accelerometers see the rotation at their own positions; bring each
     // to the centre with this sample's fused rate before fusing them.
     lever_.update_rate(out.gyro);
     for (int i = 0; i < n; ++i)
       calibrated_.sensor[i].accel =
-          lever_.compensate(calibrated_.sensor[i].accel, config_.calibration[i].position);
+          lever_.compensate(calibrated_.sensor[i].accel, kept_.calibration[i].position);
   }
   push_noise(health_.evaluate(SensorType::Accel, calibrated_, masks));
   for (int c = kAxes; c < kChannels; ++c) fuse_channel(c, masks[c], out);

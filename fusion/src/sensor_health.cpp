@@ -378,8 +378,8 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       t.e_prev = e[i];
       t.have_prev = true;
       if (t.checks < kSaturate) ++t.checks;
-      const Real lagged = mu[i] - t.mu_history[t.mu_next];
-      t.mu_history[t.mu_next] = static_cast<float>(mu[i]);
+      const Real lagged = mu[i] - static_cast<float>(t.mu_history[t.mu_next]);
+      t.mu_history[t.mu_next] = BrainFloat(static_cast<float>(mu[i]));
       t.mu_next = static_cast<std::uint8_t>((t.mu_next + 1) % SensorHealthModel::kMuLag);
       if (was_ok && !alarm[i] && clear && t.checks > static_cast<std::uint32_t>(SensorHealthModel::kMuLag))
         t.v_mu += kMuBeta * (lagged * lagged * kLagScale - t.v_mu);

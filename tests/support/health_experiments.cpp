@@ -42,7 +42,7 @@ double noise_density(const SensorModel& m, int c) {
 
 std::uint64_t total_exclusions(const Pipeline& p) {
   std::uint64_t n = 0;
-  for (int i = 0; i < p.config().n_sensors; ++i) n += p.health(i).counters.excluded;
+  for (int i = 0; i < p.n_sensors(); ++i) n += p.health(i).counters.excluded;
   return n;
 }
 

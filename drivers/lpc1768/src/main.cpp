@@ -34,12 +34,13 @@ int main() {
   static FioLinePort<FioRegisters, CycleClock> port(fio(board::kI2cPort), clock, board::i2c_pins());
   static imufuse::drivers::BitBangBus<FioLinePort<FioRegisters, CycleClock>> bus(
       port, imufuse::drivers::BitBangTiming::for_rate(400000));
-  static Uart0 uart(board::kUartBaud);
+  static Uart0Registers uart_registers(board::kUartBaud);
+  static Uart0 uart(uart_registers);
+  uart0_attach(uart);
   static FirmwareLoop loop(bus, uart, board::kDefaultRateHz);
   loop.bring_up(clock);
   tick_init(loop.rate_hz());
   for (;;) {
-    uart.pump();
     if (loop.poll() == FirmwareLoop::Action::rate_changed) {
       loop.bring_up(clock);
       tick_set_rate(loop.rate_hz());

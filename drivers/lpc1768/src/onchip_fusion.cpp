@@ -50,7 +50,7 @@ bool OnchipFusion::configure(const drv::MpuSettings& settings, float gyro_bandwi
 }
 
 bool OnchipFusion::retune(float gyro_bandwidth_hz, float accel_bandwidth_hz) {
-  const auto fs = static_cast<std::uint32_t>(pipeline_.config().rate_hz);
+  const auto fs = static_cast<std::uint32_t>(pipeline_.rate_hz());
   if (!configured_ || !fits(fs, gyro_bandwidth_hz, accel_bandwidth_hz)) return false;
   pipeline_.set_tuning(fus::SensorType::Gyro, {fus::FilterTuning::By::Bandwidth, gyro_bandwidth_hz});
   pipeline_.set_tuning(fus::SensorType::Accel, {fus::FilterTuning::By::Bandwidth, accel_bandwidth_hz});

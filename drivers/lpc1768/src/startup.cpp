@@ -14,6 +14,7 @@ extern void (*__init_array_end[])();
 int main();
 void reset_handler();
 void timer0_irq_handler();
+void uart0_irq_handler();
 }
 
 namespace {
@@ -71,7 +72,9 @@ __attribute__((section(".vectors"), used)) const Vector kVectors[16 + 35] = {
     unused_handler,  // SysTick
     unused_handler,       // 0 WDT
     timer0_irq_handler,   // 1 TIMER0
-    unused_handler, unused_handler, unused_handler, unused_handler, unused_handler, unused_handler,
+    unused_handler, unused_handler, unused_handler,  // 2..4 TIMER1..3
+    uart0_irq_handler,    // 5 UART0
+    unused_handler, unused_handler,
     unused_handler, unused_handler, unused_handler, unused_handler, unused_handler, unused_handler,
     unused_handler, unused_handler, unused_handler, unused_handler, unused_handler, unused_handler,
     unused_handler, unused_handler, unused_handler, unused_handler, unused_handler, unused_handler,

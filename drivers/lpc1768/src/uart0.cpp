@@ -4,8 +4,11 @@
 #include "lpc1768/registers.hpp"
 
 namespace lpc1768 {
+namespace {
+Uart0* g_link = nullptr;
+}  // namespace
 
-Uart0::Uart0(std::uint32_t baud) {
+Uart0Registers::Uart0Registers(std::uint32_t baud) {
   mmio(sc::kPconp) = mmio(sc::kPconp) | sc::kPconpUart0;
   // P0.2 and P0.3 to function 01 (TXD0, RXD0).
   mmio(pin::kPinsel0) = (mmio(pin::kPinsel0) & ~(0xFU << 4)) | (0x5U << 4);
@@ -17,32 +20,33 @@ Uart0::Uart0(std::uint32_t baud) {
   mmio(uart0::kDlmIer) = dl >> 8;
   mmio(uart0::kFdr) = (8U << 4) | 1U;  // MulVal 8, DivAddVal 1
   mmio(uart0::kLcr) = uart0::kLcr8N1;
-  mmio(uart0::kIirFcr) = uart0::kFcrEnableAndReset;
+  mmio(uart0::kIirFcr) = uart0::kFcrEnableAndReset | uart0::kFcrRxTrigger8;
+  mmio(uart0::kDlmIer) = uart0::kIerRbr | uart0::kIerThre;  // DLAB is 0 again: IER
 }
 
-bool Uart0::write(std::span<const std::uint8_t> bytes) {
-  const std::size_t used = (tail_ + ring_.size() - head_) % ring_.size();
-  if (bytes.size() > ring_.size() - 1 - used) return false;
-  for (std::uint8_t b : bytes) {
-    ring_[tail_] = b;
-    tail_ = (tail_ + 1) % ring_.size();
-  }
-  pump();
-  return true;
+bool Uart0Registers::tx_empty() const { return mmio(uart0::kLsr) & uart0::kLsrThre; }
+void Uart0Registers::put(std::uint8_t b) { mmio(uart0::kRbrThrDll) = b; }
+bool Uart0Registers::rx_ready() const { return mmio(uart0::kLsr) & uart0::kLsrRdr; }
+std::uint8_t Uart0Registers::get() { return static_cast<std::uint8_t>(mmio(uart0::kRbrThrDll) & 0xFFU); }
+void Uart0Registers::acknowledge() {
+  const std::uint32_t iir = mmio(uart0::kIirFcr);  // the read is what acknowledges
+  (void)iir;
+}
+void Uart0Registers::mask(bool off) {
+  mmio(off ? m3::kNvicIcer0 : m3::kNvicIser0) = 1U << uart0::kIrq;
+  // The write to ICER takes effect before the next instruction only after a
+  // barrier (ARMv7-M ARM B3.4.1): without it the interrupt could still fire
+  // inside the section it is meant to keep out of.
+  asm volatile("dsb\n\tisb" ::: "memory");
 }
 
-void Uart0::pump() {
-  // THRE: the FIFO is empty, so 16 bytes fit.
-  if (!(mmio(uart0::kLsr) & uart0::kLsrThre)) return;
-  for (int k = 0; k < 16 && head_ != tail_; ++k) {
-    mmio(uart0::kRbrThrDll) = ring_[head_];
-    head_ = (head_ + 1) % ring_.size();
-  }
-}
-
-int Uart0::read() {
-  if (!(mmio(uart0::kLsr) & uart0::kLsrRdr)) return -1;
-  return static_cast<int>(mmio(uart0::kRbrThrDll) & 0xFFU);
+void uart0_attach(Uart0& link) {
+  g_link = &link;
+  mmio(m3::kNvicIser0) = 1U << uart0::kIrq;
 }
 
 }  // namespace lpc1768
+
+extern "C" void uart0_irq_handler() {
+  if (lpc1768::g_link) lpc1768::g_link->on_interrupt();
+}

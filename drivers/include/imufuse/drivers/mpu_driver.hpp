@@ -54,7 +54,8 @@ class MpuDriver {
             std::uint8_t address = mpu::kAddress);
 
   // Does the next piece of work; returns the CLOCK_MONOTONIC (or virtual)
-  // time at which to call again. Running: one read cycle into last_sample().
+  // time at which to call again. Running: one read cycle, for its register
+  // re-check and counters (read() is the one that gives the sample).
   std::uint64_t step(std::uint64_t now_ns);
 
   MpuState state() const { return state_; }
@@ -67,7 +68,6 @@ class MpuDriver {
   const MpuConfigTable& config() const { return table_; }
   const MpuScale& scale() const { return scale_; }
   const MpuCounters& counters() const { return counters_; }
-  const MpuSample& last_sample() const { return last_; }
   bool has_magnetometer() const { return mag_present_; }
   const std::array<std::uint8_t, 3>& magnetometer_asa() const { return asa_; }
 
@@ -110,7 +110,6 @@ class MpuDriver {
   MpuState state_ = MpuState::reset;
   MpuFailure failure_ = MpuFailure::none;
   MpuCounters counters_{};
-  MpuSample last_{};
   std::uint8_t who_am_i_ = 0;
   int attempts_ = 0;
   std::size_t check_index_ = 0;

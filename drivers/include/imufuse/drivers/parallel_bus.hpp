@@ -9,9 +9,17 @@
 
 #include "imufuse/drivers/bus_status.hpp"
 
+// The array's capacity in sensors: 8 on the host, as the fusion core's
+// (fusion/types.hpp); CMake passes the one value to both.
+#ifndef IMUFUSE_MAX_SENSORS
+#define IMUFUSE_MAX_SENSORS 8
+#endif
+
 namespace imufuse::drivers {
 
-inline constexpr std::size_t kMaxBuses = 8;
+// A bus per sensor at most: a bus with no sensor on it is of no use to an
+// array. The firmware builds for its four (drivers/lpc1768/CMakeLists.txt).
+inline constexpr std::size_t kMaxBuses = IMUFUSE_MAX_SENSORS;
 // Longest burst any backend must carry: the SMBus I2C-block limit, and more than
 // the 14-byte MPU sample.
 inline constexpr std::size_t kMaxBurst = 32;

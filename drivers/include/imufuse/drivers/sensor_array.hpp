@@ -25,10 +25,6 @@
 #include "imufuse/drivers/mpu_driver.hpp"
 #include "imufuse/drivers/parallel_bus.hpp"
 
-#ifndef IMUFUSE_MAX_SENSORS
-#define IMUFUSE_MAX_SENSORS 8
-#endif
-
 namespace imufuse::drivers {
 
 // One sensor of the array: where it is and how to set it up.

@@ -37,6 +37,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <variant>
 
 #include "imufuse/drivers/bus_status.hpp"
 #include "imufuse/drivers/mpu_counters.hpp"
@@ -127,10 +128,12 @@ class FrameReader {
   // decoded into the matching member and its kind returned.
   Got push(std::uint8_t byte);
 
-  const SampleFrame& samples() const { return samples_; }
-  const Command& command() const { return command_; }
-  const Ack& ack() const { return ack_; }
-  const CountersFrame& counters_frame() const { return counters_frame_; }
+  // The last good frame, as what push() returned it as (another kind reads
+  // as empty).
+  const SampleFrame& samples() const { return last<SampleFrame>(); }
+  const Command& command() const { return last<Command>(); }
+  const Ack& ack() const { return last<Ack>(); }
+  const CountersFrame& counters_frame() const { return last<CountersFrame>(); }
   FrameError last_error() const { return last_error_; }
 
   struct Counters {
@@ -145,14 +148,18 @@ class FrameReader {
  private:
   Got finish();
   Got fail(FrameError e);
+  template <class T>
+  const T& last() const {
+    static constexpr T kNone{};
+    const T* p = std::get_if<T>(&last_);
+    return p ? *p : kNone;
+  }
 
   std::array<std::uint8_t, kMaxEncoded> buf_{};
   std::size_t len_ = 0;
   bool overflow_ = false;
-  SampleFrame samples_{};
-  Command command_{};
-  Ack ack_{};
-  CountersFrame counters_frame_{};
+  // One frame at a time: the firmware's RAM holds the largest kind, not all.
+  std::variant<std::monostate, SampleFrame, Command, Ack, CountersFrame> last_{};
   FrameError last_error_ = FrameError::none;
   Counters counters_{};
 };

@@ -65,7 +65,10 @@ inline constexpr std::uintptr_t kLsr = kBase + 0x14;
 inline constexpr std::uintptr_t kFdr = kBase + 0x28;
 inline constexpr std::uint32_t kLcr8N1 = 0x03, kLcrDlab = 0x80;
 inline constexpr std::uint32_t kFcrEnableAndReset = 0x07;
+inline constexpr std::uint32_t kFcrRxTrigger8 = 2U << 6;  // RDA at 8 bytes; fewer end in a timeout (CTI)
+inline constexpr std::uint32_t kIerRbr = 1U << 0, kIerThre = 1U << 1;
 inline constexpr std::uint32_t kLsrRdr = 1U << 0, kLsrThre = 1U << 5;
+inline constexpr unsigned kIrq = 5;  // UART0 in the NVIC
 }  // namespace uart0
 
 namespace timer0 {  // UM10360 ch. 21
@@ -83,6 +86,7 @@ inline constexpr unsigned kIrq = 1;  // TIMER0 in the NVIC
 
 namespace m3 {  // Cortex-M3 core (ARMv7-M ARM)
 inline constexpr std::uintptr_t kNvicIser0 = 0xE000E100;
+inline constexpr std::uintptr_t kNvicIcer0 = 0xE000E180;
 inline constexpr std::uintptr_t kDemcr = 0xE000EDFC;
 inline constexpr std::uintptr_t kDwtCtrl = 0xE0001000;
 inline constexpr std::uintptr_t kDwtCyccnt = 0xE0001004;

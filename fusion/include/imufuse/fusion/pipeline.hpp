@@ -86,7 +86,8 @@ class Pipeline {
 
   void reset();
 
-  const PipelineConfig& config() const { return config_; }
+  int n_sensors() const { return kept_.n_sensors; }
+  Real rate_hz() const { return kept_.rate_hz; }
   // The calibrated (and lever-arm compensated) per-sensor samples of the last
   // process() call: what `raw: true` clients see.
   const ArraySample& calibrated() const { return calibrated_; }
@@ -103,7 +104,21 @@ class Pipeline {
   void fuse_channel(int c, std::uint32_t mask, FusedSample& out);
   void push_noise(std::uint8_t channels);
 
-  PipelineConfig config_{};
+  // What process() and set_tuning() still need of the config. The noise
+  // and the health thresholds live on in the stages they configured, and a
+  // second copy of them (covariances, n x n per channel) is RAM the
+  // firmware does not have.
+  struct Kept {
+    int n_sensors = 0;
+    Real rate_hz = 200;
+    Method method = Method::Kf;
+    Discretization discretization = Discretization::Exact;
+    FilterTuning gyro{}, accel{};
+    std::array<bool, kChannels> full_covariance{};
+    bool lever_arm = false;
+    std::array<SensorCalibration, kMaxSensors> calibration{};
+  };
+  Kept kept_{};
   std::array<ChannelFusion, kChannels> fusion_{};
   std::array<SteadyStateFilter, kChannels> filters_{};
   SensorHealthModel health_{};

@@ -90,6 +90,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "imufuse/fusion/brain_float.hpp"
 #include "imufuse/fusion/types.hpp"
 
 namespace imufuse::fusion {
@@ -145,8 +146,8 @@ std::array<NamedCounter, kHealthCounters> health_counter_list(const HealthCounte
 struct ChannelHealth {
   HealthState state = HealthState::Ok;
   HealthReason reason = HealthReason::None;  // None only while ok
-  std::uint32_t samples_in_state = 0;
   bool checked = false;          // the residual was computed this sample
+  std::uint32_t samples_in_state = 0;
   Real residual_mean = 0;        // mu, the filtered normalised residual
   Real residual_variance = 0;    // s^2, its expected variance (alarm when mu^2 > K^2 s^2)
   Real offset = 0;               // o, learned offset against the others, SI units
@@ -223,7 +224,9 @@ class SensorHealthModel {
     std::uint32_t checks = 0;   // residual updates so far (saturating)
     Real v_fast = 1, v_mu = 0, e_prev = 0;
     Real d_mean = 0;    // running mean of d (rate kAlpha), for the noise estimate
-    std::array<float, kMuLag> mu_history{};  // the last values of mu, a ring
+    // The last values of mu, a ring; in 16 bits (0.4 % steps), which is
+    // what lets the firmware's 24 of them fit its RAM.
+    std::array<BrainFloat, kMuLag> mu_history{};
     std::uint8_t mu_next = 0;
     bool have_prev = false;
   };
