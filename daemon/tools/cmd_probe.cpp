@@ -141,9 +141,10 @@ void print_sensor(const std::string& label, const drv::MpuDriver& d) {
   const auto& s = d.settings();
   std::printf("%s: %s, WHO_AM_I 0x%02X, address 0x%02X\n", label.c_str(), info.name, d.who_am_i(), d.address());
   std::printf("  config (written, read back, verified):");
-  for (const auto& e : d.config().entries()) std::printf(" %s=0x%02X", reg_name(e.reg), e.value);
+  const drv::MpuConfigTable table = d.config();
+  for (const auto& e : table.entries()) std::printf(" %s=0x%02X", reg_name(e.reg), e.value);
   std::printf("\n  %.1f Hz, DLPF_CFG %d, gyro %.4g LSB/(deg/s), accel %.0f LSB/g, temp raw/%.2f%+.2f C\n",
-              d.config().sample_rate_hz(), s.dlpf_cfg, drv::gyro_lsb_per_dps(s.gyro_range),
+              table.sample_rate_hz(), s.dlpf_cfg, drv::gyro_lsb_per_dps(s.gyro_range),
               drv::accel_lsb_per_g(s.accel_range), info.temp_lsb_per_c, info.temp_offset_c);
   if (d.has_magnetometer()) {
     const auto& a = d.magnetometer_asa();

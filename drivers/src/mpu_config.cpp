@@ -11,7 +11,7 @@ MpuConfigTable::MpuConfigTable(MpuModel model, const MpuSettings& s) {
   const auto& info = mpu_model_info(model);
   const std::uint32_t rate = std::clamp<std::uint32_t>(s.sample_rate_hz, 4, kInternalRateHz);
   const auto div = static_cast<std::uint8_t>(std::clamp<std::uint32_t>((kInternalRateHz + rate / 2) / rate, 1, 256) - 1);
-  rate_hz_ = static_cast<double>(kInternalRateHz) / (1 + div);
+  divider_ = div;
   // DLPF 0 and 7 switch the gyro to 8 kHz, which the divider maths above
   // does not describe; keep to 1..6.
   const auto dlpf = static_cast<std::uint8_t>(std::clamp<int>(s.dlpf_cfg, 1, 6));

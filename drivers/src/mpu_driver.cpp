@@ -28,11 +28,10 @@ MpuDriver::MpuDriver(RegisterBus& bus, MpuModel hint, const MpuSettings& setting
       model_(hint),
       settings_(settings),
       address_(address),
-      table_(hint, settings),
       scale_(make_mpu_scale(hint, settings.gyro_range, settings.accel_range)) {}
 
 std::uint64_t MpuDriver::period_ns() const {
-  return static_cast<std::uint64_t>(1e9 / table_.sample_rate_hz());
+  return config().period_ns();
 }
 
 bool MpuDriver::count(const Transfer& t) {
@@ -94,7 +93,6 @@ std::uint64_t MpuDriver::do_identify(std::uint64_t now_ns) {
   if (!model) return fail(MpuFailure::wrong_who_am_i, now_ns);
   if (*model != model_) {
     model_ = *model;
-    table_ = MpuConfigTable(model_, settings_);
     scale_ = make_mpu_scale(model_, settings_.gyro_range, settings_.accel_range);
   }
   attempts_ = 0;
@@ -104,8 +102,9 @@ std::uint64_t MpuDriver::do_identify(std::uint64_t now_ns) {
 
 std::uint64_t MpuDriver::do_configure(std::uint64_t now_ns) {
   bool good = true;
-  for (const auto& e : table_.entries()) good = count(bus_.write_register(address_, e.reg, e.value)) && good;
-  for (const auto& e : table_.entries()) {
+  const MpuConfigTable table = config();
+  for (const auto& e : table.entries()) good = count(bus_.write_register(address_, e.reg, e.value)) && good;
+  for (const auto& e : table.entries()) {
     std::uint8_t v = 0;
     if (!count(bus_.read_registers(address_, e.reg, std::span(&v, 1)))) {
       good = false;
@@ -191,8 +190,9 @@ void MpuDriver::accept_sample(std::span<const std::uint8_t, 14> bytes, const Tra
 
 void MpuDriver::accept_check(std::uint8_t value, const Transfer& t) {
   if (!count(t) || !running()) return;
-  const auto& e = table_[check_index_];
-  check_index_ = (check_index_ + 1) % table_.size();
+  const MpuConfigTable table = config();
+  const RegisterSetting e = table[check_index_];
+  check_index_ = static_cast<decltype(check_index_)>((check_index_ + 1) % table.size());
   if ((value & e.verify_mask) != (e.value & e.verify_mask)) {
     ++counters_.register_mismatch;
     reinitialise();

@@ -218,8 +218,7 @@ void SensorHealthModel::enter(int i, int c, HealthState s, HealthReason r) {
   h.reason = s == HealthState::Ok ? HealthReason::None : r;
   h.samples_in_state = 0;
   changed_ |= bit(i);
-  track_[i][c].alarm_run = 0;
-  track_[i][c].good_run = 0;
+  track_[i][c].state_run = 0;
 }
 
 // What the data themselves say, before any comparison: missing, at the rail,
@@ -231,35 +230,35 @@ void SensorHealthModel::apply_condition(int i, int c, std::uint32_t present) {
   switch (condition_[i][c]) {
     case Condition::Missing:
       ++k.missing;
-      ++t.missing_run;
-      t.saturated_run = 0;
+      t.condition_run = t.run_of == Condition::Missing ? t.condition_run + 1 : 1;
+      t.run_of = Condition::Missing;
       t.have_prev = false;
       if (h.state == HealthState::Ok) enter(i, c, HealthState::Suspect, HealthReason::Missing);
-      if (t.missing_run >= static_cast<std::uint32_t>(config_.missing_samples) && h.state != HealthState::Excluded)
+      if (t.condition_run >= static_cast<std::uint32_t>(config_.missing_samples) && h.state != HealthState::Excluded)
         enter(i, c, HealthState::Excluded, HealthReason::Missing);
       break;
     case Condition::Saturated: {
       ++k.saturated;
-      ++t.saturated_run;
-      t.missing_run = 0;
+      t.condition_run = t.run_of == Condition::Saturated ? t.condition_run + 1 : 1;
+      t.run_of = Condition::Saturated;
       t.have_prev = false;
       if (h.state == HealthState::Ok) enter(i, c, HealthState::Suspect, HealthReason::Saturated);
       // Only a sensor alone at the rail is faulty; all of them there is motion.
       const int off_rail = count(present & ~bit(i));
-      if (t.saturated_run >= static_cast<std::uint32_t>(config_.saturated_samples) &&
+      if (t.condition_run >= static_cast<std::uint32_t>(config_.saturated_samples) &&
           h.state != HealthState::Excluded && off_rail >= 2)
         enter(i, c, HealthState::Excluded, HealthReason::Saturated);
       break;
     }
     case Condition::Stuck:
       ++k.stuck;
-      t.missing_run = t.saturated_run = 0;
+      t.condition_run = 0;
       t.have_prev = false;
       if (h.state != HealthState::Excluded || h.reason != HealthReason::Stuck)
         enter(i, c, HealthState::Excluded, HealthReason::Stuck);
       break;
     case Condition::Present:
-      t.missing_run = t.saturated_run = 0;
+      t.condition_run = 0;
       if (h.state == HealthState::Suspect &&
           (h.reason == HealthReason::Missing || h.reason == HealthReason::Saturated)) {
         enter(i, c, HealthState::Ok, HealthReason::None);  // a short dropout: straight back
@@ -387,15 +386,15 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
         case HealthState::Ok:
           if (alarm[i]) {
             enter(i, c, HealthState::Suspect, HealthReason::Inconsistent);
-            t.alarm_run = 1;
+            t.state_run = 1;
           }
           break;
         case HealthState::Suspect:
           if (alarm[i]) {
-            if (++t.alarm_run >= static_cast<std::uint32_t>(config_.suspect_samples))
+            if (++t.state_run >= static_cast<std::uint32_t>(config_.suspect_samples))
               enter(i, c, HealthState::Excluded, HealthReason::Inconsistent);
           } else {
-            t.alarm_run = 0;
+            t.state_run = 0;
             if (clear) enter(i, c, HealthState::Ok, HealthReason::None);
           }
           break;
@@ -406,7 +405,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
           if (alarm[i]) {
             enter(i, c, HealthState::Excluded, HealthReason::Inconsistent);
           } else if (t.checks >= kArmChecks &&
-                     ++t.good_run >= static_cast<std::uint32_t>(config_.recover_samples)) {
+                     ++t.state_run >= static_cast<std::uint32_t>(config_.recover_samples)) {
             enter(i, c, HealthState::Ok, HealthReason::None);
           }
           break;
@@ -427,7 +426,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
     } else if (h.state == HealthState::Recovering && h.reason != HealthReason::Inconsistent) {
       if (count(t_mask & ~bit(i)) < 2) {
         enter(i, c, HealthState::Ok, HealthReason::None);  // nothing to check it against: take it
-      } else if (!checking_ && ++t.good_run >= static_cast<std::uint32_t>(config_.recover_samples)) {
+      } else if (!checking_ && ++t.state_run >= static_cast<std::uint32_t>(config_.recover_samples)) {
         enter(i, c, HealthState::Ok, HealthReason::None);  // no checks configured: wait it out
       }
     }
@@ -500,8 +499,8 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
     }
     for (int i = 0; i < n_; ++i) {
       const Track& t = track_[i][c];
-      const bool nothing_to_do = condition_[i][c] == Condition::Present && t.missing_run == 0 &&
-                                 t.saturated_run == 0 && health_[i].channel[c].state != HealthState::Suspect &&
+      const bool nothing_to_do = condition_[i][c] == Condition::Present && t.condition_run == 0 &&
+                                 health_[i].channel[c].state != HealthState::Suspect &&
                                  health_[i].channel[c].state != HealthState::Excluded;
       if (!nothing_to_do) apply_condition(i, c, present[a]);
     }

@@ -37,7 +37,8 @@ TEST(MpuDriver, BringsUpAfterTheResetDelayAndWritesTheTable) {
   const std::uint64_t took = bring_up(rig.driver);
   ASSERT_TRUE(rig.driver.running()) << mpu_state_name(rig.driver.state());
   EXPECT_GE(took, 100000000U) << "H_RESET needs 100 ms";
-  for (const auto& e : rig.driver.config().entries()) EXPECT_EQ(rig.mpu.peek(e.reg), e.value) << int(e.reg);
+  const MpuConfigTable table = rig.driver.config();
+  for (const auto& e : table.entries()) EXPECT_EQ(rig.mpu.peek(e.reg), e.value) << int(e.reg);
   EXPECT_EQ(rig.mpu.peek(mpu::reg::SMPLRT_DIV), 4) << "1 kHz / 200 Hz - 1";
   EXPECT_EQ(rig.mpu.peek(mpu::reg::GYRO_CONFIG), 0x18) << "±2000 °/s";
   EXPECT_EQ(rig.mpu.peek(mpu::reg::ACCEL_CONFIG), 0x08) << "±4 g";
@@ -67,7 +68,8 @@ TEST_P(EveryModel, IsIdentifiedByWhoAmI) {
   EXPECT_EQ(rig.driver.who_am_i(), c.who_am_i);
   EXPECT_EQ(rig.driver.model(), c.model);
   bool has_config2 = false;
-  for (const auto& e : rig.driver.config().entries()) has_config2 |= e.reg == mpu::reg::ACCEL_CONFIG2;
+  const MpuConfigTable table = rig.driver.config();
+  for (const auto& e : table.entries()) has_config2 |= e.reg == mpu::reg::ACCEL_CONFIG2;
   EXPECT_EQ(has_config2, c.accel_config2);
 }
 

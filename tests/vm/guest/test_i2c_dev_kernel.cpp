@@ -338,7 +338,8 @@ TEST_F(I2cDev, MpuDriverBringsUpOverThePatchedStub) {
   EXPECT_GE(took_ms, mpu::kResetDelayUs / 1000.0) << "the driver waits out the reset";
   EXPECT_EQ(driver.who_am_i(), mpu::who_am_i::MPU6050);
   EXPECT_EQ(driver.counters().bad_transfer, 0U);
-  for (const RegisterSetting& e : driver.config().entries())
+  const MpuConfigTable table = driver.config();
+  for (const RegisterSetting& e : table.entries())
     EXPECT_EQ(raw.read_byte(e.reg), e.value) << "register 0x" << std::hex << int{e.reg};
 
   MpuSample s;

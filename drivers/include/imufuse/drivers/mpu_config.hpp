@@ -43,15 +43,17 @@ class MpuConfigTable {
   std::size_t size() const { return size_; }
   const RegisterSetting& operator[](std::size_t i) const { return entries_[i]; }
 
-  // The achieved output rate (the divider rounds).
-  double sample_rate_hz() const { return rate_hz_; }
+  // The achieved output rate (the divider rounds) and its period: the
+  // internal 1 kHz divided by 1 + SMPLRT_DIV.
+  double sample_rate_hz() const { return 1000.0 / (1 + divider_); }
+  std::uint64_t period_ns() const { return (1 + std::uint64_t{divider_}) * 1000000U; }
 
  private:
   void add(std::uint8_t reg, std::uint8_t value, std::uint8_t mask = 0xFF);
 
   std::array<RegisterSetting, kCapacity> entries_{};
-  std::size_t size_ = 0;
-  double rate_hz_ = 0;
+  std::uint8_t size_ = 0;
+  std::uint8_t divider_ = 0;  // SMPLRT_DIV
 };
 
 }  // namespace imufuse::drivers

@@ -65,7 +65,10 @@ class MpuDriver {
   std::uint8_t who_am_i() const { return who_am_i_; }
   MpuModel model() const { return model_; }
   const MpuSettings& settings() const { return settings_; }
-  const MpuConfigTable& config() const { return table_; }
+  // The register table for the part found (the hint's before that). Made
+  // from the model and the settings when asked, not kept: four copies of it
+  // were 192 bytes of the firmware's RAM.
+  MpuConfigTable config() const { return MpuConfigTable(model_, settings_); }
   const MpuScale& scale() const { return scale_; }
   const MpuCounters& counters() const { return counters_; }
   bool has_magnetometer() const { return mag_present_; }
@@ -75,7 +78,7 @@ class MpuDriver {
   bool read(MpuSample& out);
 
   // The read cycle taken apart for lockstep reading.
-  const RegisterSetting& next_check() const { return table_[check_index_]; }
+  RegisterSetting next_check() const { return config()[check_index_]; }
   void accept_sample(std::span<const std::uint8_t, 14> bytes, const Transfer& t, MpuSample& out);
   void accept_check(std::uint8_t value, const Transfer& t);
 
@@ -105,7 +108,6 @@ class MpuDriver {
   MpuModel model_;
   MpuSettings settings_;
   std::uint8_t address_;
-  MpuConfigTable table_;
   MpuScale scale_{};
   MpuState state_ = MpuState::reset;
   MpuFailure failure_ = MpuFailure::none;

@@ -218,8 +218,12 @@ class SensorHealthModel {
   const SensorHealth& health(int sensor) const { return health_[sensor]; }
 
  private:
+  enum class Condition : std::uint8_t { Present, Missing, Saturated, Stuck };
   struct Track {  // one sensor on one channel, beyond what ChannelHealth shows
-    std::uint32_t missing_run = 0, saturated_run = 0, alarm_run = 0, good_run = 0;
+    // Samples in a row missing or at the rail (run_of says which: one ends
+    // the other), and in the state: alarms while suspect, good checks while
+    // recovering (enter() starts it again).
+    std::uint32_t condition_run = 0, state_run = 0;
     std::uint32_t learned = 0;  // offset updates so far (saturating)
     std::uint32_t checks = 0;   // residual updates so far (saturating)
     Real v_fast = 1, v_mu = 0, e_prev = 0;
@@ -229,8 +233,8 @@ class SensorHealthModel {
     std::array<BrainFloat, kMuLag> mu_history{};
     std::uint8_t mu_next = 0;
     bool have_prev = false;
+    Condition run_of = Condition::Present;
   };
-  enum class Condition : std::uint8_t { Present, Missing, Saturated, Stuck };
   struct Cache {  // leave-one-out constants for one trusted set and one r
     std::uint32_t mask = 0;
     std::uint32_t version = 0;  // 0 = invalid
