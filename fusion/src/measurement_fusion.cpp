@@ -28,8 +28,8 @@ bool ChannelFusion::set_covariance(int n, const Real* r, bool full) {
   full_ = full;
   r_.fill(0);
   for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j)
-      if (full || i == j) r_[i * kMaxSensors + j] = r[i * n + j];
+    for (int j = 0; j <= i; ++j)
+      if (full || i == j) r_[packed(i, j)] = r[i * n + j];
   cached_mask_ = 0;
   return true;
 }
@@ -50,19 +50,19 @@ bool ChannelFusion::recompute(std::uint32_t mask) {
   if (weighting_ == Weighting::Equal) {
     Real sum = 0;
     for (int a = 0; a < k; ++a)
-      for (int b = 0; b < k; ++b) sum += r_[idx[a] * kMaxSensors + idx[b]];
+      for (int b = 0; b < k; ++b) sum += r_[packed(idx[a], idx[b])];
     r_t_ = sum / (static_cast<Real>(k) * k);
     for (int a = 0; a < k; ++a) w_[idx[a]] = Real(1) / static_cast<Real>(k);
   } else if (!full_) {
     Real info = 0;
-    for (int a = 0; a < k; ++a) info += Real(1) / r_[idx[a] * kMaxSensors + idx[a]];
+    for (int a = 0; a < k; ++a) info += Real(1) / r_[packed(idx[a], idx[a])];
     r_t_ = Real(1) / info;
-    for (int a = 0; a < k; ++a) w_[idx[a]] = r_t_ / r_[idx[a] * kMaxSensors + idx[a]];
+    for (int a = 0; a < k; ++a) w_[idx[a]] = r_t_ / r_[packed(idx[a], idx[a])];
   } else {
     // Solve r_S x = 1 by Cholesky: the weights are r_T x, with no explicit inverse.
     Real rs[kMaxSensors * kMaxSensors], l[kMaxSensors * kMaxSensors], x[kMaxSensors];
     for (int a = 0; a < k; ++a)
-      for (int b = 0; b < k; ++b) rs[a * kMaxSensors + b] = r_[idx[a] * kMaxSensors + idx[b]];
+      for (int b = 0; b < k; ++b) rs[a * kMaxSensors + b] = r_[packed(idx[a], idx[b])];
     if (!detail::cholesky_factor(rs, k, kMaxSensors, l)) return false;
     detail::cholesky_solve_ones(l, k, x);
     Real info = 0;

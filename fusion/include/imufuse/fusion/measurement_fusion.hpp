@@ -14,7 +14,7 @@ namespace imufuse::fusion {
 
 class ChannelFusion {
  public:
-  enum class Weighting { Information, Equal };
+  enum class Weighting : std::uint8_t { Information, Equal };
 
   // r: n x n per-sample covariance (r_ij = R_ij * fs), row-major; only the
   // diagonal is read when `full` is false. Returns false (and keeps the old
@@ -39,15 +39,17 @@ class ChannelFusion {
 
  private:
   bool recompute(std::uint32_t mask);
+  // r is symmetric: its lower triangle, row by row.
+  static constexpr int packed(int i, int j) { return i >= j ? i * (i + 1) / 2 + j : j * (j + 1) / 2 + i; }
 
+  std::uint64_t recomputations_ = 0;
   int n_ = 0;
   bool full_ = false;
   Weighting weighting_ = Weighting::Information;
-  std::array<Real, kMaxSensors * kMaxSensors> r_{};
   std::uint32_t cached_mask_ = 0;  // 0 = nothing cached
+  std::array<Real, kMaxSensors * (kMaxSensors + 1) / 2> r_{};
   std::array<Real, kMaxSensors> w_{};
   Real r_t_ = 0;
-  std::uint64_t recomputations_ = 0;
 };
 
 }  // namespace imufuse::fusion
