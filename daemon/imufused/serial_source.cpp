@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "array_setup.hpp"
+#include "device_clock.hpp"
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "imufuse/drivers/mpu_sample.hpp"
 #include "imufuse/drivers/uart_frame.hpp"
@@ -51,6 +52,8 @@ struct SerialSource::Impl {
   std::size_t buf_len = 0, buf_pos = 0;
   std::uint16_t next_seq = 0;
   bool have_seq = false;
+  // The firmware's sampling instants (each frame's t_us) on CLOCK_MONOTONIC.
+  DeviceClock clock;
   std::uint16_t command_seq = 0;
   std::uint64_t period_ns = 5 * kMs;
   std::atomic<bool> interrupted{false};
@@ -63,7 +66,7 @@ struct SerialSource::Impl {
   std::uint8_t fused_used = 0;
   // Published for the I/O thread.
   std::atomic<std::uint64_t> frames{0}, crc{0}, cobs{0}, too_long{0}, malformed{0}, seq_gaps{0}, restarts{0},
-      read_errors{0}, refused{0};
+      read_errors{0}, refused{0}, clock_steps{0};
   // The firmware's driver counters by bus, as its last counters frame gave
   // them, and what earlier runs of it had reached (a restart zeroes them).
   using BusCounters = std::array<std::atomic<std::uint64_t>, drv::kMpuCounterFields.size()>;
@@ -238,7 +241,7 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   }
   const std::uint64_t t = drv::monotonic_ns();
   start_ns = end_ns = static_cast<std::int64_t>(t);
-  out.t_ns = start_ns;
+  out.t_ns = start_ns;  // stamped below by the firmware's clock, when a frame came
   if (g == uart::FrameReader::Got::error) {
     // The port failed (a USB adapter unplugged): count it and wait out the
     // period, so the cycle does not spin on a dead descriptor.
@@ -257,6 +260,7 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
     // skipped by the reads that follow.
     m.restarts.fetch_add(1, std::memory_order_relaxed);
     m.firmware_restarted();
+    m.clock.restart();
     m.send_now(m.rate_command());
     if (m.firmware_fusion) m.send_now(m.bandwidth_command());
     m.send_now(m.mode_command());
@@ -265,6 +269,10 @@ bool SerialSource::read(fusion::ArraySample& out, std::int64_t& start_ns, std::i
   }
   m.next_seq = static_cast<std::uint16_t>(f.seq + 1);
   m.have_seq = true;
+  // The sample when the firmware took it, not when its frame got here (a USB
+  // adapter holds bytes for milliseconds): device_clock.hpp.
+  start_ns = end_ns = out.t_ns = m.clock.map(f.t_us, static_cast<std::int64_t>(t));
+  m.clock_steps.store(m.clock.steps(), std::memory_order_relaxed);
   m.have_fused = f.has_fused;
   if (f.has_fused) {
     m.fused = f.fused;
@@ -350,7 +358,8 @@ std::vector<std::pair<const char*, std::uint64_t>> SerialSource::link_counters()
           {"lost_frames", m.seq_gaps.load(std::memory_order_relaxed)},
           {"restarts", m.restarts.load(std::memory_order_relaxed)},
           {"read_errors", m.read_errors.load(std::memory_order_relaxed)},
-          {"refused_commands", m.refused.load(std::memory_order_relaxed)}};
+          {"refused_commands", m.refused.load(std::memory_order_relaxed)},
+          {"clock_steps", m.clock_steps.load(std::memory_order_relaxed)}};
 }
 
 }  // namespace imufuse::daemon

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -151,6 +152,47 @@ TEST(SerialBackend, FusedDataComesThroughTheUartPath) {
   // slows the simulated firmware itself.
   EXPECT_LE(s["rate"].get<double>(), 210) << s.dump();
   EXPECT_GE(s["rate"].get<double>(), 100) << s.dump();
+}
+
+// The p-th fraction of |x - 5 ms|, ns.
+std::int64_t spread(std::vector<std::int64_t> gaps, double p) {
+  for (auto& g : gaps) g = std::abs(g - 5'000'000);
+  std::sort(gaps.begin(), gaps.end());
+  return gaps[static_cast<std::size_t>(p * static_cast<double>(gaps.size() - 1))];
+}
+
+TEST(SerialBackend, SamplesAreStampedWhenTheFirmwareTookThemNotWhenTheLinkDeliveredThem) {
+  // The link holds bytes for 16 ms at a time, as a USB adapter's latency
+  // timer does: frames arrive three or four at once.
+  Watched w({"--hold-ms", "16"});
+  ASSERT_TRUE(w.watch());
+  std::vector<std::int64_t> stamp, receipt;
+  while (stamp.size() < 800) {
+    const auto l = w.c.line_of("IMU", 2000ms);
+    ASSERT_TRUE(l) << w.p->log();
+    receipt.push_back(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch()).count());
+    stamp.push_back(json::parse(*l)["t_ns"].get<std::int64_t>());
+  }
+  std::vector<std::int64_t> stamp_gaps, receipt_gaps;
+  for (std::size_t k = 0; k < stamp.size(); ++k) {
+    // CLOCK_MONOTONIC both: no sample is stamped after the client had it.
+    ASSERT_LE(stamp[k], receipt[k]) << k;
+    if (k == 0) continue;
+    ASSERT_GT(stamp[k], stamp[k - 1]) << k;
+    if (k < 200) continue;  // the first second: the estimate of the offset settles
+    stamp_gaps.push_back(stamp[k] - stamp[k - 1]);
+    receipt_gaps.push_back(receipt[k] - receipt[k - 1]);
+  }
+  const std::int64_t stamps90 = spread(stamp_gaps, 0.9), receipts90 = spread(receipt_gaps, 0.9);
+  std::printf("5 ms apart, 90 %% of them within: stamps %lld ns, arrivals at the client %lld ns\n",
+              static_cast<long long>(stamps90), static_cast<long long>(receipts90));
+  EXPECT_GT(receipts90, 3'000'000) << "the held link does deliver in bursts";
+  // The stamps are 5 ms apart as the simulated firmware ticked, to its own
+  // timer's jitter (a sleeping process here, microseconds on the board).
+  EXPECT_LT(stamps90 * 4, receipts90) << "stamps " << stamps90 << " ns, receipts " << receipts90 << " ns";
+  EXPECT_LT(spread(stamp_gaps, 0.5), 500'000);
+  EXPECT_EQ(status_of(*w.p)["link"]["clock_steps"], 0);
 }
 
 TEST(SerialBackend, BitFlipsCutFramesAndAPulledCableAreCountedAndTheStreamGoesOn) {

@@ -8,6 +8,9 @@
 //   --pull-at S        at S seconds, stop in the middle of a frame for 0.5 s
 //                      (a cable pulled and put back)
 //   --restart-at S     at S seconds, start again from reset (seq 0, 200 Hz)
+// and deliver its bytes late, like a USB serial adapter's latency timer:
+//   --hold-ms N        keep what the firmware writes, and pass it on only
+//                      once N ms have gone by since the last time
 // and fail a sensor:
 //   --unwired B        the part on bus B never answers
 #include <fcntl.h>
@@ -34,6 +37,7 @@ struct Damage {
   long flip_every = 0, cut_every = 0;
   double pull_at_s = -1;
   double restart_at_s = -1;
+  long hold_ms = 0;
 };
 
 // The pty's master side as the firmware's UART, damaging frames on request.
@@ -50,6 +54,16 @@ class PtyLink final : public lpc1768::ByteLink {
       pulled_ = true;
       put(f.data(), f.size() / 2);
       usleep(500000);
+      return true;
+    }
+    if (damage_.hold_ms > 0) {
+      held_.insert(held_.end(), f.begin(), f.begin() + static_cast<std::ptrdiff_t>(len));
+      const std::uint64_t now = drv::monotonic_ns();
+      if (now - released_ >= static_cast<std::uint64_t>(damage_.hold_ms) * 1000000U) {
+        put(held_.data(), held_.size());
+        held_.clear();
+        released_ = now;
+      }
       return true;
     }
     put(f.data(), len);
@@ -80,6 +94,8 @@ class PtyLink final : public lpc1768::ByteLink {
   std::uint64_t t0_;
   long n_ = 0;
   bool pulled_ = false;
+  std::vector<std::uint8_t> held_;
+  std::uint64_t released_ = 0;
 };
 
 }  // namespace
@@ -94,8 +110,9 @@ int main(int argc, char** argv) {
     else if (a == "--pull-at") d.pull_at_s = std::atof(argv[i + 1]);
     else if (a == "--restart-at") d.restart_at_s = std::atof(argv[i + 1]);
     else if (a == "--unwired") unwired = std::atoi(argv[i + 1]);
+    else if (a == "--hold-ms") d.hold_ms = std::atol(argv[i + 1]);
     else {
-      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S] [--unwired B]\n");
+      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S] [--hold-ms N] [--unwired B]\n");
       return 64;
     }
   }
