@@ -164,6 +164,9 @@ void encode_status(const StatusReport& r, std::string& out);
 void encode_frame_imu(const fusion::FusedSample& s, std::string& out);
 // `seq` is that of the fused sample the raw samples went into.
 void encode_frame_raw(std::uint64_t seq, const fusion::ArraySample& raw, std::string& out);
+// The sensors of `raw` with a magnetometer measurement (mag_valid), as a
+// type 4 frame; nothing appended, and false, when none has one.
+bool encode_frame_mag(std::uint64_t seq, const fusion::ArraySample& raw, std::string& out);
 // Carries a JSON message (a trailing '\n' is dropped). False, and nothing
 // appended, when it does not fit a frame.
 bool encode_frame_json(std::string_view message, std::string& out);
@@ -174,6 +177,11 @@ struct ImuFrame {
   fusion::FusedSample sample;  // valid = channels that are not NaN; no used_per_channel
 };
 struct RawFrame {
+  std::uint64_t seq = 0;
+  fusion::ArraySample sample;
+};
+// Type 4: only the mag and mag_valid of each sensor in `sample` are set.
+struct MagFrame {
   std::uint64_t seq = 0;
   fusion::ArraySample sample;
 };
@@ -188,7 +196,7 @@ struct FrameError {
   int code = 0;  // IMUFUSE_ERR_*
   std::string message;
 };
-using Frame = std::variant<FrameError, ImuFrame, RawFrame, JsonFrame, UnknownFrame>;
+using Frame = std::variant<FrameError, ImuFrame, RawFrame, MagFrame, JsonFrame, UnknownFrame>;
 
 // Decodes the frame at the start of `bytes` (validated by imufuse_frame_check).
 Frame decode_frame(std::string_view bytes);

@@ -80,15 +80,27 @@ void encode_frame_imu(const fusion::FusedSample& s, std::string& out) {
   seal_frame(start, out);
 }
 
-void encode_frame_raw(std::uint64_t seq, const fusion::ArraySample& raw, std::string& out) {
-  const int n = std::clamp(raw.n_sensors, 0, fusion::kMaxSensors);
+namespace {
+
+// The head types 3 and 4 share; returns where the frame starts in `out`.
+std::size_t append_records_head(std::uint8_t type, std::size_t length, std::uint64_t seq,
+                                const fusion::ArraySample& raw, int records, std::string& out) {
   imufuse_raw_head head{};
-  head.header = make_header(IMUFUSE_FRAME_RAW, IMUFUSE_RAW_FRAME_SIZE(static_cast<std::size_t>(n)));
+  head.header = make_header(type, length);
   head.seq = seq;
   head.t_ns = raw.t_ns;
-  head.n_sensors = static_cast<std::uint8_t>(n);
+  head.n_sensors = static_cast<std::uint8_t>(records);
   const std::size_t start = out.size();
   append_pod(head, out);
+  return start;
+}
+
+}  // namespace
+
+void encode_frame_raw(std::uint64_t seq, const fusion::ArraySample& raw, std::string& out) {
+  const int n = std::clamp(raw.n_sensors, 0, fusion::kMaxSensors);
+  const std::size_t start =
+      append_records_head(IMUFUSE_FRAME_RAW, IMUFUSE_RAW_FRAME_SIZE(static_cast<std::size_t>(n)), seq, raw, n, out);
   for (int i = 0; i < n; ++i) {
     const auto& s = raw.sensor[i];
     imufuse_raw_sensor r{};
@@ -104,6 +116,24 @@ void encode_frame_raw(std::uint64_t seq, const fusion::ArraySample& raw, std::st
   seal_frame(start, out);
 }
 
+bool encode_frame_mag(std::uint64_t seq, const fusion::ArraySample& raw, std::string& out) {
+  const int n = std::clamp(raw.n_sensors, 0, fusion::kMaxSensors);
+  int measured = 0;
+  for (int i = 0; i < n; ++i) measured += raw.sensor[i].mag_valid ? 1 : 0;
+  if (measured == 0) return false;
+  const std::size_t start = append_records_head(
+      IMUFUSE_FRAME_MAG, IMUFUSE_MAG_FRAME_SIZE(static_cast<std::size_t>(measured)), seq, raw, measured, out);
+  for (int i = 0; i < n; ++i) {
+    if (!raw.sensor[i].mag_valid) continue;
+    imufuse_mag_sensor r{};
+    r.index = static_cast<std::uint8_t>(i);
+    for (int a = 0; a < kAxes; ++a) r.field[a] = raw.sensor[i].mag[a];
+    append_pod(r, out);
+  }
+  seal_frame(start, out);
+  return true;
+}
+
 bool encode_frame_json(std::string_view message, std::string& out) {
   if (!message.empty() && message.back() == '\n') message.remove_suffix(1);
   const std::size_t length = IMUFUSE_JSON_FRAME_SIZE(message.size());
@@ -116,6 +146,27 @@ bool encode_frame_json(std::string_view message, std::string& out) {
 }
 
 // ------------------------------------------------------------------ decoding
+
+namespace {
+
+// Types 3 and 4: the shared head, then n records of R, each given to `take`
+// with the sensor it names. False when one names a sensor out of range.
+template <class R, class Take>
+bool read_records(const char* p, std::size_t record_size, std::uint64_t& seq, fusion::ArraySample& sample,
+                  Take take) {
+  const auto head = read_pod<imufuse_raw_head>(p);
+  seq = head.seq;
+  sample.t_ns = head.t_ns;
+  for (int i = 0; i < head.n_sensors; ++i) {
+    const auto r = read_pod<R>(p + IMUFUSE_RAW_HEAD_SIZE + static_cast<std::size_t>(i) * record_size);
+    if (r.index >= fusion::kMaxSensors) return false;
+    take(r, sample.sensor[r.index]);
+    sample.n_sensors = std::max(sample.n_sensors, r.index + 1);
+  }
+  return true;
+}
+
+}  // namespace
 
 Frame decode_frame(std::string_view bytes) {
   const int rc = imufuse_frame_check(bytes.data(), bytes.size());
@@ -137,22 +188,26 @@ Frame decode_frame(std::string_view bytes) {
       return out;
     }
     case IMUFUSE_FRAME_RAW: {
-      const auto head = read_pod<imufuse_raw_head>(p);
       RawFrame out;
-      out.seq = head.seq;
-      out.sample.t_ns = head.t_ns;
-      for (int i = 0; i < head.n_sensors; ++i) {
-        const auto r = read_pod<imufuse_raw_sensor>(p + IMUFUSE_RAW_HEAD_SIZE + i * IMUFUSE_RAW_SENSOR_SIZE);
-        if (r.index >= fusion::kMaxSensors)
-          return FrameError{IMUFUSE_ERR_LENGTH, "raw frame sensor index out of range"};
-        auto& s = out.sample.sensor[r.index];
+      const bool ok = read_records<imufuse_raw_sensor>(p, IMUFUSE_RAW_SENSOR_SIZE, out.seq, out.sample,
+                                                       [](const imufuse_raw_sensor& r, fusion::SensorSample& s) {
         std::memcpy(s.gyro.data(), r.gyro, sizeof r.gyro);
         std::memcpy(s.accel.data(), r.accel, sizeof r.accel);
         s.valid = r.valid & fusion::kAllChannels;
         s.temp = r.temp;
         s.temp_valid = !std::isnan(r.temp);
-        out.sample.n_sensors = std::max(out.sample.n_sensors, r.index + 1);
-      }
+      });
+      if (!ok) return FrameError{IMUFUSE_ERR_LENGTH, "raw frame sensor index out of range"};
+      return out;
+    }
+    case IMUFUSE_FRAME_MAG: {
+      MagFrame out;
+      const bool ok = read_records<imufuse_mag_sensor>(p, IMUFUSE_MAG_SENSOR_SIZE, out.seq, out.sample,
+                                                       [](const imufuse_mag_sensor& r, fusion::SensorSample& s) {
+        std::memcpy(s.mag.data(), r.field, sizeof r.field);
+        s.mag_valid = true;
+      });
+      if (!ok) return FrameError{IMUFUSE_ERR_LENGTH, "magnetometer frame sensor index out of range"};
       return out;
     }
     case IMUFUSE_FRAME_JSON:

@@ -10,7 +10,10 @@ const std::string& SampleEncodings::get(codec::StreamFormat format, bool raw) {
     codec::encode_sample_json(sample_.fused, raw ? &sample_.calibrated : nullptr, out);
   } else {
     codec::encode_frame_imu(sample_.fused, out);
-    if (raw) codec::encode_frame_raw(sample_.fused.seq, sample_.calibrated, out);
+    if (raw) {
+      codec::encode_frame_mag(sample_.fused.seq, sample_.calibrated, out);
+      codec::encode_frame_raw(sample_.fused.seq, sample_.calibrated, out);
+    }
   }
   return out;
 }

@@ -138,7 +138,7 @@ int run_binary(DaemonClient& client, const Options& o, Stdout& out) {
     if (rc != IMUFUSE_FRAME_OK)
       throw ClientError(std::string("bad frame from imufused: ") + imufuse_frame_strerror(rc), kExitProtocol);
     const auto type = static_cast<std::uint8_t>(msg[5]);
-    if (type == IMUFUSE_FRAME_IMU || type == IMUFUSE_FRAME_RAW) {
+    if (type == IMUFUSE_FRAME_IMU || type == IMUFUSE_FRAME_RAW || type == IMUFUSE_FRAME_MAG) {
       out.buf() += msg;
       return o.count && type == last_of_sample && ++n >= o.count;
     }

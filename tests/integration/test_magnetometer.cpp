@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "daemon_process.hpp"
+#include "imufuse/protocol.h"
 #include "temp_dir.hpp"
 
 using imufuse::test::DaemonProcess;
@@ -79,6 +81,54 @@ TEST(Magnetometer, TheFieldReachesTheSocketInTheArrayFrameAndIsNeverFused) {
     for (int a = 0; a < 3; ++a) EXPECT_NEAR(j["raw"][0]["mag"][a].get<double>() * 1e6, want[a], 0.4) << *l;
   }
   // 100 Hz at most from a 200 Hz stream: about every other sample.
+  EXPECT_GE(with_mag, 35);
+  EXPECT_LE(with_mag, 55);
+}
+
+TEST(Magnetometer, ABinaryRawWatchGetsTheFieldInTypeFourFrames) {
+  TempDir d;
+  auto p = start(d);
+  TestClient c(p->socket_path());
+  ASSERT_TRUE(c.line_of("VERSION")) << p->log();
+  c.send("{\"cmd\":\"watch\",\"format\":\"binary\",\"raw\":true}\n");
+  ASSERT_TRUE(c.line_of("WATCH"));
+  // Per sample: type 1, then type 4 when sensor 0's AK8975 measured, then type 3.
+  int samples = 0, with_mag = 0;
+  std::uint8_t last = 0;
+  std::uint64_t imu_seq = 0;
+  bool mag_this_sample = false;
+  while (samples < 100) {
+    std::string f = c.bytes(IMUFUSE_HEADER_SIZE);
+    ASSERT_EQ(f.size(), IMUFUSE_HEADER_SIZE) << p->log();
+    const std::size_t len = imufuse_frame_length(f.data());
+    ASSERT_GE(len, IMUFUSE_HEADER_SIZE + IMUFUSE_CRC_SIZE);
+    f += c.bytes(len - IMUFUSE_HEADER_SIZE);
+    ASSERT_EQ(imufuse_frame_check(f.data(), f.size()), IMUFUSE_FRAME_OK);
+    const auto type = static_cast<std::uint8_t>(f[5]);
+    const std::uint64_t seq = imufuse_le64(f.data() + 8);
+    if (type == IMUFUSE_FRAME_IMU) {
+      ASSERT_NE(last, IMUFUSE_FRAME_IMU) << "an IMU frame without its raw frame";
+      imu_seq = seq;
+      mag_this_sample = false;
+    } else if (type == IMUFUSE_FRAME_MAG) {
+      ASSERT_EQ(last, IMUFUSE_FRAME_IMU) << "type 4 comes between a sample's type 1 and type 3";
+      EXPECT_EQ(seq, imu_seq);
+      ASSERT_EQ(static_cast<std::uint8_t>(f[24]), 1) << "sensor 0 only has a magnetometer";
+      ASSERT_EQ(len, IMUFUSE_MAG_FRAME_SIZE(1));
+      imufuse_mag_sensor m;
+      std::memcpy(&m, f.data() + IMUFUSE_RAW_HEAD_SIZE, sizeof m);
+      EXPECT_EQ(m.index, 0);
+      // As raw[0].mag in JSON: the mount matrix turns (x, y, z) into (-y, x, z).
+      const double want[3] = {-kFieldMpu[1], kFieldMpu[0], kFieldMpu[2]};
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(m.field[a] * 1e6, want[a], 0.4);
+      mag_this_sample = true;
+    } else if (type == IMUFUSE_FRAME_RAW) {
+      EXPECT_EQ(seq, imu_seq);
+      with_mag += mag_this_sample ? 1 : 0;
+      ++samples;
+    }
+    last = type;
+  }
   EXPECT_GE(with_mag, 35);
   EXPECT_LE(with_mag, 55);
 }

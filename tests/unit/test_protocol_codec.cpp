@@ -310,7 +310,7 @@ TEST(ProtocolJson, ControlMessages) {
   std::string_view line;
   while (s.next(line) == LineSplitter::Status::Line) msgs.push_back(json::parse(line));
   ASSERT_EQ(msgs.size(), 6u);
-  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":5,"release":"0.1.0","rate":200.0,"sensors":4,"magnetometers":0})"));
+  EXPECT_EQ(msgs[0], json::parse(R"({"class":"VERSION","proto_major":1,"proto_minor":6,"release":"0.1.0","rate":200.0,"sensors":4,"magnetometers":0})"));
   EXPECT_EQ(msgs[1]["class"], "ERROR");
   EXPECT_EQ(msgs[1]["message"].get<std::string>().substr(0, 12), "bad \"x\"\nline");
   EXPECT_EQ(msgs[2], json::parse(R"({"class":"DROPPED","count":123})"));

@@ -159,6 +159,39 @@ TEST(ProtocolFrame, RawRoundTrip) {
   EXPECT_TRUE(std::holds_alternative<RawFrame>(decode_frame(frame)));
 }
 
+TEST(ProtocolFrame, MagnetometerFrameHasOnlyTheSensorsThatMeasured) {
+  ArraySample raw = make_raw();
+  std::string frame;
+  EXPECT_FALSE(encode_frame_mag(7, raw, frame)) << "no sensor measured: no frame";
+  EXPECT_TRUE(frame.empty());
+  raw.sensor[0].mag_valid = true;
+  raw.sensor[0].mag = {2.5e-5, -1e-6, 4.2e-5};
+  raw.sensor[2].mag_valid = true;
+  raw.sensor[2].mag = {-3e-5, 0, 1e-7};
+  ASSERT_TRUE(encode_frame_mag(7, raw, frame));
+  ASSERT_EQ(frame.size(), IMUFUSE_MAG_FRAME_SIZE(2));
+  ASSERT_EQ(imufuse_frame_check(frame.data(), frame.size()), IMUFUSE_FRAME_OK);
+  EXPECT_EQ(static_cast<std::uint8_t>(frame[5]), IMUFUSE_FRAME_MAG);
+  const Frame f = decode_frame(frame);
+  ASSERT_TRUE(std::holds_alternative<MagFrame>(f));
+  const auto& m = std::get<MagFrame>(f);
+  EXPECT_EQ(m.seq, 7u);
+  EXPECT_EQ(m.sample.t_ns, raw.t_ns);
+  EXPECT_EQ(m.sample.n_sensors, 3);
+  for (int i : {0, 2}) {
+    EXPECT_TRUE(m.sample.sensor[i].mag_valid);
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(m.sample.sensor[i].mag[a], raw.sensor[i].mag[a]) << i;
+  }
+  EXPECT_FALSE(m.sample.sensor[1].mag_valid);
+  // A count that does not match the length is refused, CRC or not.
+  frame[24] = 3;
+  set_crc(frame);
+  EXPECT_EQ(imufuse_frame_check(frame.data(), frame.size()), IMUFUSE_ERR_LENGTH);
+  frame[24] = 9;
+  set_crc(frame);
+  EXPECT_EQ(imufuse_frame_check(frame.data(), frame.size()), IMUFUSE_ERR_LENGTH);
+}
+
 TEST(ProtocolFrame, JsonFrameCarriesOneMessage) {
   std::string msg, frame;
   encode_dropped(4, msg);

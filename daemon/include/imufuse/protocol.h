@@ -26,7 +26,7 @@ extern "C" {
  * new commands, new frame types). The layout of an existing frame type never
  * changes within a major version. */
 #define IMUFUSE_PROTO_MAJOR 1
-#define IMUFUSE_PROTO_MINOR 5
+#define IMUFUSE_PROTO_MINOR 6
 
 #define IMUFUSE_DEFAULT_SOCKET "/run/imufuse/imufused.sock"
 
@@ -40,6 +40,7 @@ extern "C" {
 #define IMUFUSE_FRAME_IMU 1  /* one fused sample */
 #define IMUFUSE_FRAME_JSON 2 /* a JSON message (status, error, ...) while in binary mode */
 #define IMUFUSE_FRAME_RAW 3  /* every sensor's calibrated sample, same seq as its IMU frame */
+#define IMUFUSE_FRAME_MAG 4  /* the magnetometers that measured at this sample (protocol 1.6) */
 
 #define IMUFUSE_MAX_SENSORS 8
 
@@ -97,6 +98,17 @@ struct imufuse_raw_sensor {
   double temp;     /* +50: degC, NaN when not read */
 };
 
+/* Type 4 has type 3's head (its n_sensors counting the records here), then
+ * n_sensors imufuse_mag_sensor records, then the CRC:
+ * length = IMUFUSE_MAG_FRAME_SIZE(n_sensors). It is sent with raw on, after
+ * a sample's type 1 frame and before its type 3, only when at least one
+ * sensor's magnetometer gave a new measurement (an AK8975 measures at up to
+ * 100 Hz: at 200 Hz, every other sample). */
+struct imufuse_mag_sensor {
+  uint8_t index;   /* +0: sensor number, bit position in `used` */
+  double field[3]; /* +1: the magnetic field, tesla, array frame */
+};
+
 #pragma pack(pop)
 
 #define IMUFUSE_HEADER_SIZE 8u
@@ -105,6 +117,8 @@ struct imufuse_raw_sensor {
 #define IMUFUSE_RAW_HEAD_SIZE 25u
 #define IMUFUSE_RAW_SENSOR_SIZE 58u
 #define IMUFUSE_RAW_FRAME_SIZE(n) (IMUFUSE_RAW_HEAD_SIZE + (n) * IMUFUSE_RAW_SENSOR_SIZE + IMUFUSE_CRC_SIZE)
+#define IMUFUSE_MAG_SENSOR_SIZE 25u
+#define IMUFUSE_MAG_FRAME_SIZE(n) (IMUFUSE_RAW_HEAD_SIZE + (n) * IMUFUSE_MAG_SENSOR_SIZE + IMUFUSE_CRC_SIZE)
 /* A JSON frame is the header, the message bytes without a newline, the CRC. */
 #define IMUFUSE_JSON_FRAME_SIZE(n) (IMUFUSE_HEADER_SIZE + (n) + IMUFUSE_CRC_SIZE)
 #define IMUFUSE_MAX_FRAME 65535u
@@ -114,6 +128,7 @@ IMUFUSE_STATIC_ASSERT(sizeof(struct imufuse_header) == IMUFUSE_HEADER_SIZE, head
 IMUFUSE_STATIC_ASSERT(sizeof(struct imufuse_imu_frame) == IMUFUSE_IMU_FRAME_SIZE, imu_frame_size);
 IMUFUSE_STATIC_ASSERT(sizeof(struct imufuse_raw_head) == IMUFUSE_RAW_HEAD_SIZE, raw_head_size);
 IMUFUSE_STATIC_ASSERT(sizeof(struct imufuse_raw_sensor) == IMUFUSE_RAW_SENSOR_SIZE, raw_sensor_size);
+IMUFUSE_STATIC_ASSERT(sizeof(struct imufuse_mag_sensor) == IMUFUSE_MAG_SENSOR_SIZE, mag_sensor_size);
 IMUFUSE_STATIC_ASSERT(offsetof(struct imufuse_imu_frame, crc32) == IMUFUSE_IMU_FRAME_SIZE - 4, imu_crc_last);
 IMUFUSE_STATIC_ASSERT(IMUFUSE_RAW_FRAME_SIZE(IMUFUSE_MAX_SENSORS) <= IMUFUSE_MAX_FRAME, raw_fits);
 
@@ -181,6 +196,10 @@ static inline int imufuse_frame_check(const void *buf, size_t len) {
   if (p[5] == IMUFUSE_FRAME_RAW &&
       (flen < IMUFUSE_RAW_FRAME_SIZE(0) || p[24] > IMUFUSE_MAX_SENSORS ||
        flen != IMUFUSE_RAW_FRAME_SIZE((size_t)p[24])))
+    return IMUFUSE_ERR_LENGTH;
+  if (p[5] == IMUFUSE_FRAME_MAG &&
+      (flen < IMUFUSE_MAG_FRAME_SIZE(0) || p[24] > IMUFUSE_MAX_SENSORS ||
+       flen != IMUFUSE_MAG_FRAME_SIZE((size_t)p[24])))
     return IMUFUSE_ERR_LENGTH;
   return IMUFUSE_FRAME_OK;
 }
