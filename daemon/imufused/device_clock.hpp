@@ -37,8 +37,7 @@ class DeviceClock {
   // The device restarted: its clock started again from zero.
   void restart() { have_ = false; }
 
-  std::uint64_t steps() const { return steps_; }     // estimates taken again (kMaxLag)
-  std::int64_t offset_ns() const { return offset_; }  // the current estimate
+  std::uint64_t steps() const { return steps_; }  // estimates taken again (kMaxLag)
 
  private:
   bool have_ = false;

@@ -123,7 +123,7 @@ std::uint64_t MpuDriver::do_configure(std::uint64_t now_ns) {
     return now_ns + kRetryDelayNs;
   }
   attempts_ = 0;
-  check_index_ = 0;
+  aim_check(0);
   repeats_ = 0;
   const bool want_mag = settings_.magnetometer && mpu_model_info(model_).has_ak8975;
   state_ = want_mag ? MpuState::magnetometer : MpuState::running;
@@ -188,11 +188,16 @@ void MpuDriver::accept_sample(std::span<const std::uint8_t, 14> bytes, const Tra
   out.valid = true;
 }
 
+void MpuDriver::aim_check(std::size_t index) {
+  const MpuConfigTable table = config();
+  check_index_ = index % table.size();
+  check_ = table[check_index_];
+}
+
 void MpuDriver::accept_check(std::uint8_t value, const Transfer& t) {
   if (!count(t) || !running()) return;
-  const MpuConfigTable table = config();
-  const RegisterSetting e = table[check_index_];
-  check_index_ = static_cast<decltype(check_index_)>((check_index_ + 1) % table.size());
+  const RegisterSetting e = check_;
+  aim_check(check_index_ + 1);
   if ((value & e.verify_mask) != (e.value & e.verify_mask)) {
     ++counters_.register_mismatch;
     reinitialise();

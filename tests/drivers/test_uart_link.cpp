@@ -75,6 +75,13 @@ struct Rig {
       service();
     }
   }
+  // Everything written went out as `want`, each FIFO fill from the
+  // interrupt or with it masked, and none into a full FIFO.
+  void expect_sent(const std::vector<std::uint8_t>& want) const {
+    EXPECT_EQ(uart.wire, want);
+    EXPECT_EQ(uart.puts_outside, 0);
+    EXPECT_EQ(uart.puts_into_full, 0);
+  }
   void run(int byte_times) {
     for (int k = 0; k < byte_times; ++k) {
       uart.step_wire();
@@ -99,9 +106,7 @@ TEST(UartLink, AFrameToAnIdleLinkGoesOutWholeAndInOrderWithoutTheLoopPumping) {
   EXPECT_EQ(r.uart.tx_fifo.size(), 16U);
   EXPECT_FALSE(r.uart.masked) << "the interrupt is unmasked again";
   r.run(200);
-  EXPECT_EQ(r.uart.wire, frame);
-  EXPECT_EQ(r.uart.puts_outside, 0);
-  EXPECT_EQ(r.uart.puts_into_full, 0);
+  r.expect_sent(frame);
 }
 
 TEST(UartLink, AFrameThatDoesNotFitIsRefusedWholeAndFitsOnceTheRingHasDrained) {
@@ -117,7 +122,7 @@ TEST(UartLink, AFrameThatDoesNotFitIsRefusedWholeAndFitsOnceTheRingHasDrained) {
   r.run(400);
   std::vector<std::uint8_t> want = a;
   want.insert(want.end(), b.begin(), b.end());
-  EXPECT_EQ(r.uart.wire, want) << "the refused frame left nothing behind";
+  r.expect_sent(want);  // the refused frame left nothing behind
 }
 
 TEST(UartLink, TheRingTakesExactlyItsSizeAtOnce) {
@@ -130,7 +135,7 @@ TEST(UartLink, TheRingTakesExactlyItsSizeAtOnce) {
   r.uart.tx_fifo.clear();
   r.uart.thre_pending = true;
   r.run(300);
-  EXPECT_EQ(r.uart.wire, bytes(256, 0));
+  r.expect_sent(bytes(256, 0));
 }
 
 TEST(UartLink, ManyFramesAcrossTheRingsWrapKeepEveryByteInOrder) {
@@ -145,9 +150,7 @@ TEST(UartLink, ManyFramesAcrossTheRingsWrapKeepEveryByteInOrder) {
     r.run(frame % 7 * 9);
   }
   r.run(600);
-  EXPECT_EQ(r.uart.wire, want);
-  EXPECT_EQ(r.uart.puts_outside, 0);
-  EXPECT_EQ(r.uart.puts_into_full, 0);
+  r.expect_sent(want);
 }
 
 TEST(UartLink, BytesThatArriveWhileTheLoopIsBusyWaitInTheRing) {
@@ -178,5 +181,5 @@ TEST(UartLink, AnEmptyFifoInterruptWithNothingToSendIsAcknowledged) {
   ASSERT_TRUE(r.link.write(bytes(3, 7)));
   r.run(3);
   EXPECT_FALSE(r.uart.thre_pending) << "acknowledged, or it would fire for ever";
-  EXPECT_EQ(r.uart.wire, bytes(3, 7));
+  r.expect_sent(bytes(3, 7));
 }

@@ -78,7 +78,7 @@ class MpuDriver {
   bool read(MpuSample& out);
 
   // The read cycle taken apart for lockstep reading.
-  RegisterSetting next_check() const { return config()[check_index_]; }
+  const RegisterSetting& next_check() const { return check_; }
   void accept_sample(std::span<const std::uint8_t, 14> bytes, const Transfer& t, MpuSample& out);
   void accept_check(std::uint8_t value, const Transfer& t);
 
@@ -97,6 +97,7 @@ class MpuDriver {
   bool count(const Transfer& t);
   std::uint64_t fail(MpuFailure why, std::uint64_t now_ns);
   void reinitialise();
+  void aim_check(std::size_t index);
   std::uint64_t do_reset(std::uint64_t now_ns);
   std::uint64_t do_identify(std::uint64_t now_ns);
   std::uint64_t do_configure(std::uint64_t now_ns);
@@ -114,7 +115,11 @@ class MpuDriver {
   MpuCounters counters_{};
   std::uint8_t who_am_i_ = 0;
   int attempts_ = 0;
+  // The table entry the next re-check reads, kept so that the engine, which
+  // asks for it once per bus to group the buses, does not build the table
+  // each time.
   std::size_t check_index_ = 0;
+  RegisterSetting check_{};
   std::array<std::uint8_t, 14> previous_{};
   int repeats_ = 0;
   bool mag_present_ = false;
