@@ -27,6 +27,7 @@ namespace uart = imufuse::drivers::uart;
 
 constexpr std::uint64_t kMs = 1000000ULL;
 constexpr std::uint64_t kAckTimeoutNs = 1000 * kMs;
+constexpr int kCommandAttempts = 3;  // a start-up command whose ack is lost goes again
 constexpr std::uint64_t kSliceNs = 10 * kMs;  // interrupt() is seen within this
 
 [[noreturn]] void fail(const std::string& message) { throw std::runtime_error(message); }
@@ -167,23 +168,30 @@ struct SerialSource::Impl {
   }
 
   // Sends a command and waits for its ack, sample frames going by meanwhile.
+  // A link can lose the command or its ack like any frame, and every
+  // command is idempotent: one that goes unanswered is sent again, under a
+  // new seq, up to kCommandAttempts times.
   void command(uart::Command c, const char* what) {
-    c.seq = ++command_seq;
-    if (!send(c))
-      fail("acquisition.serial.device: " + cfg.serial.device + " does not take what is written to it (to " + what + ")");
-    const std::uint64_t deadline = drv::monotonic_ns() + kAckTimeoutNs;
-    for (;;) {
-      const auto g = next_frame(deadline);
-      if (g == uart::FrameReader::Got::nothing || g == uart::FrameReader::Got::error)
-        fail("acquisition.serial.device: no answer from the firmware on " + cfg.serial.device + " at " +
-             std::to_string(cfg.serial.baud) + " baud to " + what +
-             " (is the LPC1768 flashed with imufuse-lpc1768 and running, and acquisition.serial.baud its rate?)");
-      if (g != uart::FrameReader::Got::ack || reader.ack().seq != c.seq) continue;
-      if (reader.ack().status != uart::AckStatus::ok)
-        fail(std::string("acquisition.serial: the firmware refused ") + what +
-             (reader.ack().status == uart::AckStatus::bad_value ? " (a value it does not take)" : " (unknown command)"));
-      return;
+    for (int attempt = 0; attempt < kCommandAttempts; ++attempt) {
+      c.seq = ++command_seq;
+      if (!send(c))
+        fail("acquisition.serial.device: " + cfg.serial.device + " does not take what is written to it (to " + what +
+             ")");
+      const std::uint64_t deadline = drv::monotonic_ns() + kAckTimeoutNs;
+      for (;;) {
+        const auto g = next_frame(deadline);
+        if (g == uart::FrameReader::Got::nothing || g == uart::FrameReader::Got::error) break;
+        if (g != uart::FrameReader::Got::ack || reader.ack().seq != c.seq) continue;
+        if (reader.ack().status != uart::AckStatus::ok)
+          fail(std::string("acquisition.serial: the firmware refused ") + what +
+               (reader.ack().status == uart::AckStatus::bad_value ? " (a value it does not take)" : " (unknown command)"));
+        return;
+      }
+      if (interrupted.load(std::memory_order_relaxed)) break;
     }
+    fail("acquisition.serial.device: no answer from the firmware on " + cfg.serial.device + " at " +
+         std::to_string(cfg.serial.baud) + " baud to " + what +
+         " (is the LPC1768 flashed with imufuse-lpc1768 and running, and acquisition.serial.baud its rate?)");
   }
 };
 

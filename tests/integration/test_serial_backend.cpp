@@ -295,6 +295,15 @@ TEST(SerialBackend, FirmwareFusionRefusesWhatTheFirmwareCannotRun) {
   }
 }
 
+TEST(SerialBackend, ACommandWhoseAckTheLinkLostIsSentAgain) {
+  // The first two acks never reach the host: the rate command is answered
+  // only on its third sending, and the daemon starts as on a clean link.
+  Watched w({"--drop-acks", "2"});
+  ASSERT_TRUE(w.watch());
+  EXPECT_GE(w.samples_for(500ms), 50) << w.p->log();
+  EXPECT_EQ(status_of(*w.p)["link"]["refused_commands"], 0);
+}
+
 TEST(SerialBackend, ADeviceThatDoesNotAnswerIsOneClearLine) {
   // A pty with nothing behind it: the rate command gets no ack.
   const int m = posix_openpt(O_RDWR | O_NOCTTY);

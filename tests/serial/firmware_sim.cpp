@@ -8,6 +8,7 @@
 //   --pull-at S        at S seconds, stop in the middle of a frame for 0.5 s
 //                      (a cable pulled and put back)
 //   --restart-at S     at S seconds, start again from reset (seq 0, 200 Hz)
+//   --drop-acks N      lose the first N acks on the way to the host
 // and deliver its bytes late, like a USB serial adapter's latency timer:
 //   --hold-ms N        keep what the firmware writes, and pass it on only
 //                      once N ms have gone by since the last time
@@ -27,6 +28,7 @@
 #include "imufuse/drivers/monotonic_clock.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
 #include "imufuse/drivers/sim/sim_wire_clock.hpp"
+#include "imufuse/drivers/uart_frame.hpp"
 #include "lpc1768/firmware_loop.hpp"
 
 namespace {
@@ -38,6 +40,7 @@ struct Damage {
   double pull_at_s = -1;
   double restart_at_s = -1;
   long hold_ms = 0;
+  long drop_acks = 0;
 };
 
 // The pty's master side as the firmware's UART, damaging frames on request.
@@ -46,6 +49,12 @@ class PtyLink final : public lpc1768::ByteLink {
   PtyLink(int fd, const Damage& d) : fd_(fd), damage_(d), t0_(drv::monotonic_ns()) {}
   bool write(std::span<const std::uint8_t> bytes) override {
     std::vector<std::uint8_t> f(bytes.begin(), bytes.end());
+    // COBS keeps a frame's first payload byte, its kind, right after the
+    // code byte (the kind is never 0).
+    if (damage_.drop_acks > 0 && f.size() > 1 && f[1] == drv::uart::kAck) {
+      --damage_.drop_acks;
+      return true;
+    }
     ++n_;
     std::size_t len = f.size();
     if (damage_.flip_every > 0 && n_ % damage_.flip_every == 0) f[f.size() / 3] ^= 0x10;
@@ -111,8 +120,9 @@ int main(int argc, char** argv) {
     else if (a == "--restart-at") d.restart_at_s = std::atof(argv[i + 1]);
     else if (a == "--unwired") unwired = std::atoi(argv[i + 1]);
     else if (a == "--hold-ms") d.hold_ms = std::atol(argv[i + 1]);
+    else if (a == "--drop-acks") d.drop_acks = std::atol(argv[i + 1]);
     else {
-      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S] [--hold-ms N] [--unwired B]\n");
+      std::fprintf(stderr, "usage: imufuse_firmware_sim [--flip-every N] [--cut-every N] [--pull-at S] [--restart-at S] [--hold-ms N] [--drop-acks N] [--unwired B]\n");
       return 64;
     }
   }
