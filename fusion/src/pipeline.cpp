@@ -58,7 +58,11 @@ PipelineError Pipeline::configure(const PipelineConfig& config) {
     return PipelineError::LeverArm;
 
   kept_ = Kept{n, fs, config.method, config.discretization, config.gyro, config.accel, config.full_covariance,
-               config.lever_arm, config.calibration};
+               config.lever_arm, config.calibration, 0};
+  for (int i = 0; i < n; ++i) {
+    if (config.calibration[i].gyro.is_identity()) kept_.uncalibrated |= static_cast<std::uint16_t>(1u << (2 * i));
+    if (config.calibration[i].accel.is_identity()) kept_.uncalibrated |= static_cast<std::uint16_t>(2u << (2 * i));
+  }
   fusion_ = fusion;
   filters_ = filters;
   lever_ = lever;
@@ -108,7 +112,7 @@ void Pipeline::fuse_channel(int c, std::uint32_t mask, FusedSample& out) {
     out.variance[c] = kNaN;
     return;
   }
-  health_.learn(c, fusion_[c].weights(), mask);
+  health_.learn(c, fusion_[c].weights(), mask, z_t);
   filters_[c].set_measurement_variance(r_t);
   out.channel(c) = filters_[c].update(z_t);
   out.variance[c] = filters_[c].posterior_variance();
@@ -134,8 +138,11 @@ void Pipeline::process(const ArraySample& in, FusedSample& out) {
     // mount matrix that mixes it in invalidates what it mixes into.
     const SensorHealthModel::Screen screen = health_.screen(i, s);
     unsigned gyro_valid = 0, accel_valid = 0;
-    cal.gyro = k.gyro.apply(s.gyro, screen.usable & kGyroChannels, gyro_valid);
-    cal.accel = k.accel.apply(s.accel, (screen.usable & kAccelChannels) >> kAxes, accel_valid);
+    const unsigned plain = kept_.uncalibrated >> (2 * i);
+    cal.gyro = (plain & 1u) ? TriadCalibration::pass(s.gyro, screen.usable & kGyroChannels, gyro_valid)
+                            : k.gyro.apply(s.gyro, screen.usable & kGyroChannels, gyro_valid);
+    cal.accel = (plain & 2u) ? TriadCalibration::pass(s.accel, (screen.usable & kAccelChannels) >> kAxes, accel_valid)
+                             : k.accel.apply(s.accel, (screen.usable & kAccelChannels) >> kAxes, accel_valid);
     cal.valid = static_cast<std::uint8_t>(gyro_valid | accel_valid << kAxes);
     // The same causes in the array frame, for the health model.
     std::uint8_t present = cal.valid, saturated = 0, stuck = 0;

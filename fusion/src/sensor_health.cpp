@@ -109,6 +109,9 @@ void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensor
   full_ = full;
   alarm2_ = config.inconsistency_sigma * config.inconsistency_sigma;
   clear2_ = alarm2_ / 4;
+  outlier2_ = config.outlier_sigma * config.outlier_sigma;
+  alarms_ = config.inconsistency_sigma > 0;
+  outliers_ = config.outlier_sigma > 0;
   offset_alpha_ = std::min(Real(1), Real(1) / (config.offset_tau_s * fs));
   mean_samples_ = static_cast<std::uint32_t>(std::min(Real(1) / offset_alpha_, static_cast<Real>(kSaturate)));
   adapt_alpha_ = std::min(Real(1), Real(1) / (config.adaptive_tau_s * fs));
@@ -292,36 +295,48 @@ const SensorHealthModel::Cache& SensorHealthModel::refresh(int c, std::uint32_t 
     if ((trusted >> j) & 1u) info += inv_r[j];
   k.inv_info = info > 0 ? Real(1) / info : 0;
   for (int i = 0; i < n_; ++i) {
-    Real var = k.inv_info;
+    Real var = k.inv_info, gain = 1;
     if ((trusted >> i) & 1u) {
       const Real rest = info - inv_r[i];
       var = rest > 0 ? Real(1) / rest : 0;
+      gain = info * var;
     }
     k.var_loo[i] = var;
-    k.base[i] = r_use_[c][i] + var;
-    k.inv_sd[i] = Real(1) / std::sqrt(k.base[i]);
+    k.gain[i] = gain;
+    k.inv_sd[i] = Real(1) / std::sqrt(r_use_[c][i] + var);
   }
   k.mask = trusted;
   k.version = r_version_[c];
   return k;
 }
 
+// z_T, the fused value of the offset-corrected samples over `trusted`, whose
+// leave-one-out constants are k.
+Real SensorHealthModel::trusted_mean(int c, std::uint32_t trusted, const Cache& k) const {
+  Real sum = 0;
+  for (int j = 0; j < n_; ++j)
+    if ((trusted >> j) & 1u) sum += z_[c][j] * inv_r_[c][j];
+  return sum * k.inv_info;
+}
+
 // The residual test on one channel, the state changes it causes, and the set
-// to fuse. `trusted` is T before any sensor is dropped for an alarm.
-std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint32_t trusted, Real motion2) {
+// to fuse. `trusted` is T before any sensor is dropped for an alarm, and
+// z_trusted its mean (trusted_mean()).
+std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint32_t trusted, Real z_trusted,
+                                        Real motion2) {
   Real d[kMaxSensors], e[kMaxSensors], mu[kMaxSensors], v_fast[kMaxSensors], s2[kMaxSensors];
-  bool checked[kMaxSensors] = {}, alarm[kMaxSensors] = {}, outlier[kMaxSensors] = {};
+  bool checked[kMaxSensors] = {}, alarm[kMaxSensors] = {}, outlier[kMaxSensors] = {}, clear[kMaxSensors] = {};
+  bool quiet[kMaxSensors] = {};  // the motion is below the noise: the noise may learn
   const Real* z = z_[c].data();
-  const Real* inv_r = inv_r_[c].data();
-  const Real outlier2 = config_.outlier_sigma * config_.outlier_sigma;
+  // Motion is known to be zero when the array is still (evaluate()): then
+  // no sensor needs the motion term, and the comparisons are not made.
+  const bool moving = motion2 > 0;
   const Cache* k = nullptr;
   std::uint32_t t_mask = trusted;
   for (;;) {
     k = &refresh(c, t_mask);
     if (!checking_) break;
-    Real sum = 0;
-    for (int j = 0; j < n_; ++j)
-      if ((t_mask >> j) & 1u) sum += z[j] * inv_r[j];
+    if (t_mask != trusted) z_trusted = trusted_mean(c, t_mask, *k);
     const int trusted_count = count(t_mask);
     int worst = -1;
     Real worst_ratio = 0;
@@ -332,25 +347,34 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       const bool in = (t_mask >> i) & 1u;
       if (trusted_count - (in ? 1 : 0) < 2 || t.learned < kWarmSamples) continue;
       checked[i] = true;
-      const Real others = in ? (sum - z[i] * inv_r[i]) * k->var_loo[i] : sum * k->inv_info;
-      d[i] = z[i] - others;
-      const Real inv_sd =
-          motion2 > kMotionNegligible * k->base[i] ? Real(1) / std::sqrt(k->base[i] + motion2) : k->inv_sd[i];
+      d[i] = (z[i] - z_trusted) * k->gain[i];
+      Real inv_sd = k->inv_sd[i];
+      quiet[i] = true;
+      if (moving) {
+        const Real base = r_use_[c][i] + k->var_loo[i];
+        quiet[i] = motion2 <= base;
+        if (motion2 > kMotionNegligible * base) inv_sd = Real(1) / std::sqrt(base + motion2);
+      }
       e[i] = d[i] * inv_sd;
       const Real mu_old = health_[i].channel[c].residual_mean;
       mu[i] = mu_old + kAlpha * (e[i] - mu_old);
       v_fast[i] = t.v_fast;
       if (t.have_prev) {
+        // v + b (min(diff^2 / 2, clip v) - v), as (1 - b) v + min(b diff^2 / 2, b clip v)
         const Real diff = e[i] - t.e_prev;
-        v_fast[i] += kFastBeta * (std::min(Real(0.5) * diff * diff, kFastClip * t.v_fast) - t.v_fast);
+        v_fast[i] = (1 - kFastBeta) * t.v_fast +
+                    std::min(diff * diff * (kFastBeta / 2), (kFastBeta * kFastClip) * t.v_fast);
       }
       s2[i] = std::max(kMuVarianceWhite * v_fast[i], t.v_mu);
+      const Real m2 = mu[i] * mu[i];
+      const Real alarm_at = alarm2_ * s2[i];
+      clear[i] = !alarms_ || !(m2 >= clear2_ * s2[i]);
       const bool armed = t.checks >= kArmChecks;
-      alarm[i] = armed && alarm2_ > 0 && mu[i] * mu[i] > alarm2_ * s2[i];
-      outlier[i] = armed && outlier2 > 0 && e[i] * e[i] > outlier2;
+      alarm[i] = armed && alarms_ && m2 > alarm_at;
+      outlier[i] = armed && outliers_ && e[i] * e[i] > outlier2_;
       if (in && (alarm[i] || outlier[i])) {
-        const Real ratio = std::max(alarm[i] ? mu[i] * mu[i] / (alarm2_ * s2[i]) : Real(0),
-                                      outlier[i] ? e[i] * e[i] / outlier2 : Real(0));
+        const Real ratio = std::max(alarm[i] ? m2 / alarm_at : Real(0),
+                                      outlier[i] ? e[i] * e[i] / outlier2_ : Real(0));
         if (ratio > worst_ratio) {
           worst_ratio = ratio;
           worst = i;
@@ -369,8 +393,6 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
     if (!((present >> i) & 1u)) continue;
     if (checked[i]) {
       const bool was_ok = h.state == HealthState::Ok;
-      const Real m2 = mu[i] * mu[i];
-      const bool clear = !(m2 >= clear2_ * s2[i]) || alarm2_ == 0;
       h.residual_mean = mu[i];
       h.residual_variance = s2[i];
       t.v_fast = v_fast[i];
@@ -380,8 +402,8 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       const Real lagged = mu[i] - static_cast<float>(t.mu_history[t.mu_next]);
       t.mu_history[t.mu_next] = BrainFloat(static_cast<float>(mu[i]));
       t.mu_next = static_cast<std::uint8_t>((t.mu_next + 1) % SensorHealthModel::kMuLag);
-      if (was_ok && !alarm[i] && clear && t.checks > static_cast<std::uint32_t>(SensorHealthModel::kMuLag))
-        t.v_mu += kMuBeta * (lagged * lagged * kLagScale - t.v_mu);
+      if (was_ok && !alarm[i] && clear[i] && t.checks > static_cast<std::uint32_t>(SensorHealthModel::kMuLag))
+        t.v_mu = (1 - kMuBeta) * t.v_mu + (kMuBeta * kLagScale) * (lagged * lagged);
       switch (h.state) {
         case HealthState::Ok:
           if (alarm[i]) {
@@ -395,11 +417,11 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
               enter(i, c, HealthState::Excluded, HealthReason::Inconsistent);
           } else {
             t.state_run = 0;
-            if (clear) enter(i, c, HealthState::Ok, HealthReason::None);
+            if (clear[i]) enter(i, c, HealthState::Ok, HealthReason::None);
           }
           break;
         case HealthState::Excluded:
-          if (clear) enter(i, c, HealthState::Recovering, HealthReason::Inconsistent);
+          if (clear[i]) enter(i, c, HealthState::Recovering, HealthReason::Inconsistent);
           break;
         case HealthState::Recovering:
           if (alarm[i]) {
@@ -417,8 +439,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       // = (1 + c^2) var(d).
       const Real centred = d[i] - t.d_mean;
       t.d_mean += kAlpha * centred;
-      if (adapt && h.state == HealthState::Ok && ((t_mask >> i) & 1u) && !alarm[i] && !outlier[i] &&
-          motion2 <= k->base[i]) {
+      if (adapt && h.state == HealthState::Ok && ((t_mask >> i) & 1u) && !alarm[i] && !outlier[i] && quiet[i]) {
         const Real sample = centred * centred * (1 / (1 + kMuVarianceWhite)) - k->var_loo[i];
         h.noise_variance += adapt_alpha_ * (sample - h.noise_variance);
         h.noise_variance = std::max(h.noise_variance, kFloorFraction * r_config_[i][c]);
@@ -487,6 +508,7 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
                                          std::array<std::uint32_t, kChannels>& admit) {
   const int first = static_cast<int>(type) * kAxes;
   std::array<std::uint32_t, kAxes> present{}, trusted{};
+  std::array<Real, kAxes> z_trusted{};
   Real motion2 = 0;
   bool moving = config_.scale_tolerance > 0 && checking_;
   for (int a = 0; a < kAxes; ++a) {
@@ -505,6 +527,7 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
       if (!nothing_to_do) apply_condition(i, c, present[a]);
     }
     trusted[a] = initial_trusted(c, present[a]);
+    if (trusted[a] && checking_) z_trusted[a] = trusted_mean(c, trusted[a], refresh(c, trusted[a]));
     if (!moving) continue;
     if (!trusted[a] || slow_count_[c] == 0) {
       moving = false;
@@ -512,11 +535,7 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
     }
     // The fused value of this sample against its slow mean: how far the
     // array moved, which scale and cross-axis errors turn into disagreement.
-    const Cache& k = refresh(c, trusted[a]);
-    Real sum = 0;
-    for (int j = 0; j < n_; ++j)
-      if ((trusted[a] >> j) & 1u) sum += z_[c][j] * inv_r_[c][j];
-    const Real dev = sum * k.inv_info - slow_mean_[c];
+    const Real dev = z_trusted[a] - slow_mean_[c];
     motion2 += dev * dev;
   }
   if (moving) motion2 *= config_.scale_tolerance * config_.scale_tolerance;
@@ -525,7 +544,7 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
   std::uint8_t changed = 0;
   for (int a = 0; a < kAxes; ++a) {
     const int c = first + a;
-    admit[c] = decide(c, present[a], trusted[a], motion2);
+    admit[c] = decide(c, present[a], trusted[a], z_trusted[a], motion2);
     if (push_noise(c)) changed |= static_cast<std::uint8_t>(1u << c);
   }
   for (int i = 0; i < n_; ++i)
@@ -534,23 +553,42 @@ std::uint8_t SensorHealthModel::evaluate(SensorType type, const ArraySample& cal
   return changed;
 }
 
-void SensorHealthModel::learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask) {
+void SensorHealthModel::learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask,
+                              Real fused) {
   const std::uint32_t learners = learners_[c];
   if (learners == 0) return;
-  Real z_fused = 0;    // of the offset-corrected values, whether the fusion used them yet or not
+  // Of the offset-corrected values, whether the fusion used them yet or not:
+  // once every fused sensor's offset is learned the fusion's inputs were
+  // these values, summed in the same order, so `fused` is this sum.
+  bool corrected = true;
   for (int i = 0; i < n_; ++i)
-    if ((mask >> i) & 1u) z_fused += weights[i] * z_[c][i];
+    if ((mask >> i) & 1u) corrected &= track_[i][c].learned >= kWarmSamples;
+  Real z_fused = fused;
+  if (!corrected) {
+    z_fused = 0;
+    for (int i = 0; i < n_; ++i)
+      if ((mask >> i) & 1u) z_fused += weights[i] * z_[c][i];
+  }
+  // A running mean over the first samples, then the time constant. The
+  // sensors of a channel usually have the same count: one division for all.
+  std::uint32_t rate_of = 0;
+  Real rate = 1;
+  auto mean_rate = [&](std::uint32_t samples) {  // 1 / samples while a running mean
+    if (samples > mean_samples_) return offset_alpha_;
+    if (samples != rate_of) {
+      rate_of = samples;
+      rate = Real(1) / static_cast<Real>(samples);
+    }
+    return rate;
+  };
   for (int i = 0; i < n_; ++i) {
     if (!((learners >> i) & 1u)) continue;
     Track& t = track_[i][c];
-    // A running mean over the first samples, then the time constant.
-    const Real a = t.learned < mean_samples_ ? Real(1) / (static_cast<Real>(t.learned) + 1) : offset_alpha_;
-    health_[i].channel[c].offset += a * (z_[c][i] - z_fused);
+    health_[i].channel[c].offset += mean_rate(t.learned + 1) * (z_[c][i] - z_fused);
     if (t.learned < kSaturate) ++t.learned;
   }
   if (slow_count_[c] < kSaturate) ++slow_count_[c];
-  const Real a = slow_count_[c] <= mean_samples_ ? Real(1) / static_cast<Real>(slow_count_[c]) : offset_alpha_;
-  slow_mean_[c] += a * (z_fused - slow_mean_[c]);
+  slow_mean_[c] += mean_rate(slow_count_[c]) * (z_fused - slow_mean_[c]);
 }
 
 void SensorHealthModel::summarise(int i) {

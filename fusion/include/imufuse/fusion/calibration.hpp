@@ -45,6 +45,17 @@ struct TriadCalibration {
     return mat3_apply(matrix, u);
   }
 
+  // apply() of the identity, which gives x exactly (x * 1 - 0, then 1 x + 0 y
+  // + 0 z), without its arithmetic.
+  bool is_identity() const { return scale == Vec3{1, 1, 1} && bias == Vec3{} && matrix == kIdentity3; }
+  static Vec3 pass(const Vec3& x, unsigned valid, unsigned& valid_out) {
+    valid_out = valid;
+    if (valid == 7u) return x;
+    Vec3 u{};
+    for (int k = 0; k < 3; ++k) u[k] = (valid >> k & 1u) ? x[k] : Real(0);
+    return u;
+  }
+
   // The output axes (array frame) that only mix in the input axes of `valid`.
   unsigned valid_outputs(unsigned valid) const {
     if (valid == 7u) return 7u;

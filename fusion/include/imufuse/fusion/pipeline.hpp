@@ -117,6 +117,10 @@ class Pipeline {
     std::array<bool, kChannels> full_covariance{};
     bool lever_arm = false;
     std::array<SensorCalibration, kMaxSensors> calibration{};
+    // Bit 2i: sensor i's gyro calibration is the identity, bit 2i + 1: its
+    // accel's. Those pass through (TriadCalibration::pass): the same values,
+    // and on the firmware, which has no calibration, 15 products a triad fewer.
+    std::uint16_t uncalibrated = 0;
   };
   Kept kept_{};
   std::array<ChannelFusion, kChannels> fusion_{};

@@ -209,9 +209,10 @@ class SensorHealthModel {
   std::uint8_t evaluate(SensorType type, const ArraySample& calibrated,
                         std::array<std::uint32_t, kChannels>& admit);
   const Real* corrected(int c) const { return fuse_z_[c].data(); }
-  // After fusing channel c over `mask` with `weights` (ChannelFusion's): the
-  // offsets learn from the fused value. Skip when nothing was fused.
-  void learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask);
+  // After fusing channel c over `mask` with `weights` (ChannelFusion's) into
+  // `fused`: the offsets learn from the fused value. Skip when nothing was
+  // fused.
+  void learn(int c, const std::array<Real, kMaxSensors>& weights, std::uint32_t mask, Real fused);
   // Per-sample variances in use on channel c (n_sensors entries).
   const Real* variances(int c) const { return r_use_[c].data(); }
 
@@ -240,15 +241,19 @@ class SensorHealthModel {
     std::uint32_t version = 0;  // 0 = invalid
     Real inv_info = 0;                       // (sum_T 1/r)^-1
     std::array<Real, kMaxSensors> var_loo{};    // var_-i
-    std::array<Real, kMaxSensors> base{};       // r_i + var_-i
-    std::array<Real, kMaxSensors> inv_sd{};     // 1/sqrt(base)
+    // d = z_i - z_-i = (z_i - z_T) g_i, g_i = (sum_T 1/r) var_-i (1 outside
+    // T): one subtraction and one product a sensor instead of taking each
+    // one out of the sum.
+    std::array<Real, kMaxSensors> gain{};
+    std::array<Real, kMaxSensors> inv_sd{};     // 1/sqrt(r_i + var_-i)
   };
 
   void enter(int i, int c, HealthState s, HealthReason r);
   void apply_condition(int i, int c, std::uint32_t present);
   std::uint32_t initial_trusted(int c, std::uint32_t present) const;
   const Cache& refresh(int c, std::uint32_t trusted);
-  std::uint32_t decide(int c, std::uint32_t present, std::uint32_t trusted, Real motion2);
+  Real trusted_mean(int c, std::uint32_t trusted, const Cache& k) const;
+  std::uint32_t decide(int c, std::uint32_t present, std::uint32_t trusted, Real z_trusted, Real motion2);
   bool push_noise(int c);
   void summarise(int i);
 
@@ -256,6 +261,8 @@ class SensorHealthModel {
   int n_ = 0;
   Real fs_ = 200;
   Real alarm2_ = 0, clear2_ = 0;            // K^2, (K/2)^2
+  Real outlier2_ = 0;                       // outlier_sigma^2
+  bool alarms_ = false, outliers_ = false;  // K > 0, outlier_sigma > 0
   Real offset_alpha_ = 0, adapt_alpha_ = 0;
   std::uint32_t mean_samples_ = 1;          // 1 / offset_alpha_: a running mean until then
   bool checking_ = false;                   // any residual test or adaptation on
