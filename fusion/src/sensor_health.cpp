@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <cmath>
 
+#include "imufuse/fusion/inverse_sqrt.hpp"
+
 namespace imufuse::fusion {
 namespace {
 
@@ -303,7 +305,7 @@ const SensorHealthModel::Cache& SensorHealthModel::refresh(int c, std::uint32_t 
     }
     k.var_loo[i] = var;
     k.gain[i] = gain;
-    k.inv_sd[i] = Real(1) / std::sqrt(r_use_[c][i] + var);
+    k.inv_sd[i] = inverse_sqrt(r_use_[c][i] + var);
   }
   k.mask = trusted;
   k.version = r_version_[c];
@@ -353,7 +355,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       if (moving) {
         const Real base = r_use_[c][i] + k->var_loo[i];
         quiet[i] = motion2 <= base;
-        if (motion2 > kMotionNegligible * base) inv_sd = Real(1) / std::sqrt(base + motion2);
+        if (motion2 > kMotionNegligible * base) inv_sd = inverse_sqrt(base + motion2);
       }
       e[i] = d[i] * inv_sd;
       const Real mu_old = health_[i].channel[c].residual_mean;
