@@ -1,5 +1,6 @@
 #include "imufuse/drivers/uart_frame.hpp"
 
+#include <array>
 #include <cstring>
 
 namespace imufuse::drivers::uart {
@@ -85,11 +86,28 @@ std::size_t finish(std::span<std::uint8_t> payload, std::size_t n, std::span<std
 
 }  // namespace
 
+namespace {
+
+// The CRC of each 4-bit value shifted through the polynomial: four bits a
+// step instead of one (a 130-byte frame took 7 700 instructions on the M3
+// bit by bit), for 32 bytes of flash, where a byte-wide table would take 512.
+constexpr std::array<std::uint16_t, 16> kCrcNibble = [] {
+  std::array<std::uint16_t, 16> t{};
+  for (unsigned v = 0; v < 16; ++v) {
+    auto crc = static_cast<std::uint16_t>(v << 12);
+    for (int k = 0; k < 4; ++k) crc = static_cast<std::uint16_t>(crc & 0x8000 ? (crc << 1) ^ 0x1021 : crc << 1);
+    t[v] = crc;
+  }
+  return t;
+}();
+
+}  // namespace
+
 std::uint16_t crc16_ccitt_false(std::span<const std::uint8_t> bytes) {
   std::uint16_t crc = 0xFFFF;
   for (std::uint8_t b : bytes) {
-    crc ^= static_cast<std::uint16_t>(b << 8);
-    for (int k = 0; k < 8; ++k) crc = static_cast<std::uint16_t>(crc & 0x8000 ? (crc << 1) ^ 0x1021 : crc << 1);
+    crc = static_cast<std::uint16_t>((crc << 4) ^ kCrcNibble[(crc >> 12) ^ (b >> 4)]);
+    crc = static_cast<std::uint16_t>((crc << 4) ^ kCrcNibble[(crc >> 12) ^ (b & 0x0F)]);
   }
   return crc;
 }

@@ -68,6 +68,30 @@ TEST(UartFrame, Crc16CcittFalseCheckValue) {
   EXPECT_EQ(crc16_ccitt_false({}), 0xFFFF);
 }
 
+// The table-driven CRC against the polynomial division done bit by bit.
+TEST(UartFrame, Crc16IsThePolynomialRemainderForEveryByteAndLongFrames) {
+  auto bitwise = [](std::span<const std::uint8_t> bytes) {
+    std::uint16_t crc = 0xFFFF;
+    for (std::uint8_t b : bytes) {
+      for (int k = 7; k >= 0; --k) {
+        const bool top = ((crc >> 15) ^ (b >> k)) & 1U;
+        crc = static_cast<std::uint16_t>(crc << 1);
+        if (top) crc ^= 0x1021;
+      }
+    }
+    return crc;
+  };
+  for (unsigned v = 0; v < 256; ++v) {
+    const std::uint8_t one[] = {static_cast<std::uint8_t>(v)};
+    EXPECT_EQ(crc16_ccitt_false(one), bitwise(one)) << v;
+  }
+  std::array<std::uint8_t, 300> frame{};
+  std::uint32_t x = 12345;
+  for (auto& b : frame) b = static_cast<std::uint8_t>((x = x * 1103515245U + 12345U) >> 16);
+  for (std::size_t n : {2U, 17U, 127U, 226U, 300U})
+    EXPECT_EQ(crc16_ccitt_false(std::span(frame.data(), n)), bitwise(std::span(frame.data(), n))) << n;
+}
+
 TEST(UartFrame, CobsMatchesThePublishedExamplesAndInverts) {
   // Cheshire and Baker's examples, as Wikipedia lists them.
   EXPECT_EQ(cobs({0x00}), (Bytes{0x01, 0x01}));

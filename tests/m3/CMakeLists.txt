@@ -7,7 +7,8 @@ project(imufuse_m3_vectors LANGUAGES C CXX)
 include(${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/lpc1768/cmake/portable-cores.cmake)
 
 add_executable(m3_vectors.elf vectors.cpp m3_main.cpp lm3s6965_startup.cpp
-                             ${IMUFUSE_ROOT}/drivers/lpc1768/src/onchip_fusion.cpp)
+                             ${IMUFUSE_ROOT}/drivers/lpc1768/src/onchip_fusion.cpp
+                             ${IMUFUSE_ROOT}/drivers/lpc1768/src/firmware_loop.cpp)
 target_include_directories(m3_vectors.elf PRIVATE ${IMUFUSE_ROOT}/drivers/lpc1768/include)
 target_link_libraries(m3_vectors.elf PRIVATE imufuse_fusion_core imufuse_drivers_core)
 target_link_options(m3_vectors.elf PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/lm3s6965.ld -nostartfiles

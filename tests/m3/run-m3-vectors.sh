@@ -46,7 +46,7 @@ run_m3() {  # NAME TOLERANCE CMAKE-OPTION...
   echo "M3, fusion core in $1 (QEMU, exit $status):"; cat "$b/qemu.log"
   [ "$status" -eq 124 ] && { echo "m3.vectors ($1): QEMU timed out after 60 s" >&2; return 1; }
   [ "$status" -eq 0 ] || { echo "m3.vectors ($1): the M3 build failed its own checks (QEMU exit $status)" >&2; return 1; }
-  awk -v tol="$tol" -v name="$(basename "$b")" 'NR == FNR { want[$1] = $2; order[++n] = $1; next }
+  awk -v tol="$tol" -v name="$(basename "$b")" 'NR == FNR { if ($1 !~ /^m3_/) { want[$1] = $2; order[++n] = $1 }; next }
        /^m3_/ { next }
        { got[$1] = $2 }
        END {
@@ -67,11 +67,21 @@ run_m3() {  # NAME TOLERANCE CMAKE-OPTION...
 # four sensors' capacity and link-time optimisation.
 run_m3 double 1e-9 -DIMUFUSE_FUSION_FLOAT=OFF -DIMUFUSE_MAX_SENSORS=8 -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF || exit 1
 run_m3 float 1e-5 -DIMUFUSE_FUSION_FLOAT=ON -DIMUFUSE_MAX_SENSORS=4 -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=ON || exit 1
-# The cost of a fused sample in each, and what it is at a stated CPI.
-awk '/^m3_instructions_per_fused_sample/ { n[FILENAME] = $2 }
+# The cost of a fused sample in each, and what it is at a stated CPI; then
+# the firmware's whole tick (float): its instructions, and the bus, whose
+# bit times the bit-bang engine spends busy-waiting at 400 kHz.
+awk '/^m3_instructions_per_fused_sample / { n[FILENAME] = $2 }
+     /^m3_instructions_per_fused_sample_moving / { m[FILENAME] = $2 }
+     /^m3_instructions_per_tick / { tick = $2 }
+     /^m3_bus_bit_times_per_tick / { bits = $2 }
+     /^m3_uart_bytes_per_tick / { uart = $2 }
      END {
-       d = n[ARGV[1]]; f = n[ARGV[2]]
-       printf "instructions per fused sample: soft double %d, float %d (%.2f of double)\n", d, f, f / d
-       printf "at 1.25 cycles an instruction, 100 MHz, 200 Hz: double %.1f %%, float %.1f %% of the M3\n",
-              d * 1.25 * 200 / 1e6, f * 1.25 * 200 / 1e6
+       d = n[ARGV[1]]; f = n[ARGV[2]]; fm = m[ARGV[2]]
+       cpu = 1.25 * 200 / 1e6  # percent of the M3 an instruction a tick, at 1.25 cycles, 100 MHz, 200 Hz
+       printf "instructions per fused sample: soft double %d, float %d (%.2f of double); float, moving array %d\n", d, f, f / d, fm
+       printf "at 1.25 cycles an instruction, 100 MHz, 200 Hz: double %.1f %%, float %.1f %%, moving %.1f %% of the M3\n",
+              d * cpu, f * cpu, fm * cpu
+       bus = bits * 2.5 * 200 / 1e4  # percent: 2.5 us a bit time at 400 kHz
+       printf "the whole tick, raw + fused, moving: %d instructions (%.1f %%) + %d bit times on the bus (%.1f %%) = %.1f %% of the M3; UART %.0f bytes a tick (%.1f %% of 921600 baud)\n",
+              tick, tick * cpu, bits, bus, tick * cpu + bus, uart, uart * 10 * 200 / 921600 * 100
      }' "$dir/double/m3.out" "$dir/float/m3.out"

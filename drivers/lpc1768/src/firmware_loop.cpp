@@ -35,14 +35,18 @@ void FirmwareLoop::tick(std::uint64_t now_ns, std::uint32_t t_us) {
     r.sample_valid = samples_[i].valid;
     drv::encode_mpu_raw(samples_[i].raw, r.sample);
     r.mag_valid = mags_[i].valid;
+    if (!r.mag_valid) continue;  // the frame's field stays zero
     for (std::size_t a = 0; a < 3; ++a) {
-      // Rounded to 0.1 uT, no std::lround: the M3 build has no libm in the loop.
-      double units = mags_[i].field[a] / uart::kMagTeslaPerUnit;
-      units = units < -32767 ? -32767 : units > 32767 ? 32767 : units;  // a corrupted read must not overflow
-      r.mag[a] = static_cast<std::int16_t>(units < 0 ? units - 0.5 : units + 0.5);
+      // Rounded to 0.1 uT, no std::lround: the M3 build has no libm in the
+      // loop. In float, whose 24 bits hold the 16 the frame keeps: in
+      // double, on a part without an FPU, this was a tenth of the tick.
+      constexpr float kUnitsPerTesla = static_cast<float>(1 / uart::kMagTeslaPerUnit);
+      float units = static_cast<float>(mags_[i].field[a]) * kUnitsPerTesla;
+      units = units < -32767.0f ? -32767.0f : units > 32767.0f ? 32767.0f : units;  // a corrupted read must not overflow
+      r.mag[a] = static_cast<std::int16_t>(units < 0 ? units - 0.5f : units + 0.5f);
     }
   }
-  std::array<std::uint8_t, uart::kMaxEncoded> out{};
+  std::array<std::uint8_t, uart::kMaxEncoded> out;  // encode() fills what it sends
   send(std::span(out.data(), uart::encode(f, out)));
   // Once a second, and right after a start, the driver counters.
   if (ticks_to_counters_ == 0) {
@@ -108,7 +112,7 @@ void FirmwareLoop::answer(const uart::Command& c, Action& action) {
     case uart::Op::ping: break;
     default: a.status = uart::AckStatus::unknown_op;
   }
-  std::array<std::uint8_t, uart::kMaxEncoded> out{};
+  std::array<std::uint8_t, uart::kMaxEncoded> out;  // encode() fills what it sends
   send(std::span(out.data(), uart::encode(a, out)));
 }
 
