@@ -124,6 +124,7 @@ std::uint64_t MpuDriver::do_configure(std::uint64_t now_ns) {
   }
   attempts_ = 0;
   aim_check(0);
+  checks_wait_ = 0;
   repeats_ = 0;
   const bool want_mag = settings_.magnetometer && mpu_model_info(model_).has_ak8975;
   state_ = want_mag ? MpuState::magnetometer : MpuState::running;
@@ -155,7 +156,7 @@ bool MpuDriver::read(MpuSample& out) {
   std::array<std::uint8_t, 14> bytes{};
   const Transfer t = bus_.read_registers(address_, mpu::reg::ACCEL_XOUT_H, bytes);
   accept_sample(bytes, t, out);
-  if (running()) {
+  if (check_due()) {
     const auto& e = next_check();
     std::uint8_t v = 0;
     const Transfer c = bus_.read_registers(address_, e.reg, std::span(&v, 1));
@@ -169,7 +170,11 @@ void MpuDriver::accept_sample(std::span<const std::uint8_t, 14> bytes, const Tra
   out.t_end_ns = t.t_end_ns;
   out.status = t.status;
   out.valid = false;
-  if (!count(t) || !running()) return;
+  if (!count(t) || !running()) {
+    checks_wait_ = 0;  // something is wrong: look at the table now
+    return;
+  }
+  if (checks_wait_ > 0) --checks_wait_;
   // A live sensor's noise makes two equal 14-byte bursts in a row rare; a
   // run of them means the part stopped sampling (asleep after a reset, or hung).
   const int frozen = settings_.frozen_samples;
@@ -198,6 +203,8 @@ void MpuDriver::accept_check(std::uint8_t value, const Transfer& t) {
   if (!count(t) || !running()) return;
   const RegisterSetting e = check_;
   aim_check(check_index_ + 1);
+  const std::uint32_t hz = settings_.recheck_hz;
+  checks_wait_ = hz ? std::max<std::uint32_t>(1, settings_.sample_rate_hz / hz) : 1;
   if ((value & e.verify_mask) != (e.value & e.verify_mask)) {
     ++counters_.register_mismatch;
     reinitialise();

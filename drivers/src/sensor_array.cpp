@@ -78,14 +78,14 @@ void SensorArray::read_group(const Group& g, std::span<MpuSample> out, std::uint
   bus_.read_registers(mask, g.address, mpu::reg::ACCEL_XOUT_H, 14, std::span(bytes.data(), n * 14),
                       std::span(results.data(), n));
   skew_ns_ = std::max(skew_ns_, start_skew_ns(std::span(results.data(), n)));
-  std::uint32_t pending = 0;  // by bus: drivers still running, whose table entry is re-read
+  std::uint32_t pending = 0;  // by bus: drivers due a re-check of their next table entry
   for (std::size_t b = 0; b < n; ++b) {
     if (!(mask >> b & 1U)) continue;
     const std::size_t i = g.sensor[b];
     MpuDriver& d = *drivers_[i];
     d.accept_sample(std::span<const std::uint8_t, 14>(&bytes[b * 14], 14), results[b], out[i]);
     if (out[i].valid) valid |= 1U << i;
-    if (d.running()) pending |= 1U << b;
+    if (d.check_due()) pending |= 1U << b;
   }
 
   // The re-check: buses grouped by the register their driver wants next.

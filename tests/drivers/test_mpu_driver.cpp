@@ -147,6 +147,56 @@ TEST(MpuDriver, SilentResetIsFoundByTheRecheckAndReinitialised) {
   EXPECT_TRUE(rig.driver.read(s));
 }
 
+// Counts the one-byte reads (the re-checks) on their way to the part, and
+// can fail the next sample burst.
+class CheckCountingBus final : public RegisterBus {
+ public:
+  explicit CheckCountingBus(RegisterBus& inner) : inner_(inner) {}
+  Transfer write_register(std::uint8_t a, std::uint8_t r, std::uint8_t v) override { return inner_.write_register(a, r, v); }
+  Transfer read_registers(std::uint8_t a, std::uint8_t r, std::span<std::uint8_t> out) override {
+    if (out.size() == 1) ++checks;
+    if (out.size() == 14 && fail_next) {
+      fail_next = false;
+      return {BusStatus::nack, 0, 0};
+    }
+    return inner_.read_registers(a, r, out);
+  }
+  int checks = 0;
+  bool fail_next = false;
+
+ private:
+  RegisterBus& inner_;
+};
+
+TEST(MpuDriver, ReChecksAtItsRateAndRightAfterAFailedRead) {
+  SimMpu mpu(MpuModel::mpu9250);  // powers up awake, so only the table re-check can tell
+  SimRegisterBus sim_bus(mpu);
+  CheckCountingBus bus(sim_bus);
+  MpuSettings st;
+  st.recheck_hz = 10;  // at 200 Hz: one entry every 20 read cycles
+  MpuDriver driver(bus, MpuModel::mpu6050, st);
+  bring_up(driver);
+  ASSERT_TRUE(driver.running());
+  MpuSample s;
+  bus.checks = 0;
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(driver.read(s));
+  EXPECT_EQ(bus.checks, 5) << "cycles 1, 21, 41, 61 and 81";
+  bus.fail_next = true;
+  EXPECT_FALSE(driver.read(s));
+  EXPECT_EQ(bus.checks, 6) << "a failed read is followed by a re-check at once";
+  // A silent reset is still found, within one pass over the table.
+  mpu.silent_reset();
+  const std::size_t pass = 20 * driver.config().size();
+  std::size_t cycles = 0;
+  while (driver.running() && cycles < 2 * pass) {
+    driver.read(s);
+    ++cycles;
+  }
+  EXPECT_FALSE(driver.running());
+  EXPECT_LE(cycles, pass);
+  EXPECT_EQ(driver.counters().register_mismatch, 1U);
+}
+
 TEST(MpuDriver, SilentResetOfASleepyPartIsFoundToo) {
   Rig rig(MpuModel::mpu6050);  // resets into SLEEP: the data freeze as well
   bring_up(rig.driver);

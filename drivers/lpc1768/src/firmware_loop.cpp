@@ -12,6 +12,8 @@ void FirmwareLoop::build() {
   settings_ = drv::MpuSettings{};
   settings_.sample_rate_hz = rate_hz_;
   settings_.magnetometer = true;  // an MPU-9150's AK8975; a 6050 simply has none
+  // Every 100 ms, as PX4 does: one every tick was 1.9 % of the M3 on the bus.
+  settings_.recheck_hz = 10;
   const auto specs = drv::one_sensor_per_bus(kSensors, drv::MpuModel::mpu9150, settings_);
   array_.emplace(bus_, std::span(specs.data(), kSensors));
   // The commands only allow a rate and bandwidths that fit each other.

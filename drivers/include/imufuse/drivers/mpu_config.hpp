@@ -24,6 +24,11 @@ struct MpuSettings {
   // frozen sample is the driver's to see: a live part's noise makes even two
   // in a row rare. 0 turns it off (then the fusion's stuck_samples applies).
   std::uint16_t frozen_samples = 4;
+  // Table entries re-checked a second while running (PX4's InvenSense
+  // drivers check one every 100 ms); 0 checks one every read cycle. A
+  // re-check is a transaction of its own: on the firmware's bit-banged bus
+  // 38 bit times, 95 us of each 5 ms tick at 200 Hz.
+  std::uint16_t recheck_hz = 0;
 };
 
 struct RegisterSetting {

@@ -77,7 +77,10 @@ class MpuDriver {
   // One read cycle on this driver's own bus. False: no valid sample.
   bool read(MpuSample& out);
 
-  // The read cycle taken apart for lockstep reading.
+  // The read cycle taken apart for lockstep reading. A cycle re-checks the
+  // table entry next_check() when check_due(): every cycle, or at
+  // settings.recheck_hz, and right after a failed read.
+  bool check_due() const { return running() && checks_wait_ == 0; }
   const RegisterSetting& next_check() const { return check_; }
   void accept_sample(std::span<const std::uint8_t, 14> bytes, const Transfer& t, MpuSample& out);
   void accept_check(std::uint8_t value, const Transfer& t);
@@ -120,6 +123,7 @@ class MpuDriver {
   // each time.
   std::size_t check_index_ = 0;
   RegisterSetting check_{};
+  std::uint32_t checks_wait_ = 0;  // read cycles until the next re-check
   std::array<std::uint8_t, 14> previous_{};
   int repeats_ = 0;
   bool mag_present_ = false;
