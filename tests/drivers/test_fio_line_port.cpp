@@ -8,6 +8,7 @@
 
 #include "imufuse/drivers/bitbang_bus.hpp"
 #include "imufuse/drivers/sim/sim_arrays.hpp"
+#include "imufuse/drivers/sim/virtual_clock.hpp"
 #include "lpc1768/fio_line_port.hpp"
 
 namespace lpc1768::test {
@@ -46,11 +47,7 @@ struct FakeFio {
   int writes = 0;
 };
 
-struct FakeClock {
-  std::uint64_t t = 0;
-  std::uint64_t now_ns() const { return t; }
-  void wait_until_ns(std::uint64_t when) { t = when > t ? when : t; }
-};
+using FakeClock = imufuse::drivers::sim::VirtualLineClock;
 
 // The board's layout: SCL on P2.0, SDA of buses 0..3 on P2.1..P2.4.
 FioPins board_pins() {
@@ -97,6 +94,30 @@ TEST(FioLinePort, OneWriteMovesEveryLineAndOneReadSamplesThemAll) {
   EXPECT_EQ(seen.scl, 1U);
   EXPECT_EQ(seen.sda, 0b1011U);
   EXPECT_EQ(port.calls(), 5U) << "the two writes at the start aside: 4 writes, 1 read";
+}
+
+// Pins in any order, and an SCL per bus: the same mapping, line by line
+// (the board's in-order wiring takes a shift instead).
+TEST(FioLinePort, PinsInAnyOrderMapBusByBus) {
+  FakeFio fio;
+  FakeClock clock;
+  FioPins p;
+  p.buses = 3;
+  p.shared_scl = false;
+  p.scl = {9, 5, 7};
+  p.sda = {6, 0, 12};
+  FioLinePort port(fio, clock, p);
+  EXPECT_EQ(fio.FIOMASK, ~((1U << 9) | (1U << 5) | (1U << 7) | (1U << 6) | 1U | (1U << 12)));
+  ASSERT_TRUE(port.set_sda(0b100));  // bus 2 released, 0 and 1 low
+  ASSERT_TRUE(port.set_scl(0b010));  // bus 1's SCL high
+  EXPECT_EQ(fio.latch & 0x1FFFU, (1U << 12) | (1U << 5));
+  fio.pulled_low = 1U << 12;  // a device holds bus 2's SDA low
+  port.set_sda(0b111);
+  port.set_scl(0b101);
+  LineLevels seen;
+  ASSERT_TRUE(port.sample(seen));
+  EXPECT_EQ(seen.scl, 0b101U);
+  EXPECT_EQ(seen.sda, 0b011U);
 }
 
 TEST(FioLinePort, RunsTheLockstepEngineWithOneCallALineOperation) {

@@ -68,20 +68,28 @@ run_m3() {  # NAME TOLERANCE CMAKE-OPTION...
 run_m3 double 1e-9 -DIMUFUSE_FUSION_FLOAT=OFF -DIMUFUSE_MAX_SENSORS=8 -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF || exit 1
 run_m3 float 1e-5 -DIMUFUSE_FUSION_FLOAT=ON -DIMUFUSE_MAX_SENSORS=4 -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=ON || exit 1
 # The cost of a fused sample in each, and what it is at a stated CPI; then
-# the firmware's whole tick (float): its instructions, and the bus, whose
-# bit times the bit-bang engine spends busy-waiting at 400 kHz.
+# the firmware's whole tick (float): its instructions beside the bus, and the
+# bus at the pace the bit-bang engine keeps on the M3 (its work for a 14-byte
+# read against the wire time at 400 kHz: where the work is longer, each bit
+# takes that long, and the chip spends none of it waiting).
 awk '/^m3_instructions_per_fused_sample / { n[FILENAME] = $2 }
      /^m3_instructions_per_fused_sample_moving / { m[FILENAME] = $2 }
      /^m3_instructions_per_tick / { tick = $2 }
      /^m3_bus_bit_times_per_tick / { bits = $2 }
      /^m3_uart_bytes_per_tick / { uart = $2 }
+     /^m3_bitbang_instructions_per_14_byte_read / { bb = $2 }
+     /^bitbang_wire_us_per_14_byte_read / { wire = $2 }
      END {
        d = n[ARGV[1]]; f = n[ARGV[2]]; fm = m[ARGV[2]]
        cpu = 1.25 * 200 / 1e6  # percent of the M3 an instruction a tick, at 1.25 cycles, 100 MHz, 200 Hz
        printf "instructions per fused sample: soft double %d, float %d (%.2f of double); float, moving array %d\n", d, f, f / d, fm
        printf "at 1.25 cycles an instruction, 100 MHz, 200 Hz: double %.1f %%, float %.1f %%, moving %.1f %% of the M3\n",
               d * cpu, f * cpu, fm * cpu
-       bus = bits * 2.5 * 200 / 1e4  # percent: 2.5 us a bit time at 400 kHz
-       printf "the whole tick, raw + fused, moving: %d instructions (%.1f %%) + %d bit times on the bus (%.1f %%) = %.1f %% of the M3; UART %.0f bytes a tick (%.1f %% of 921600 baud)\n",
-              tick, tick * cpu, bits, bus, tick * cpu + bus, uart, uart * 10 * 200 / 921600 * 100
+       pace = bb * 0.0125 / wire  # the engine s time for a bit over the wire s 2.5 us
+       printf "the bit-bang engine on the M3: a 14-byte lockstep read is %d instructions, %.0f us at 1.25 cycles, against %.1f us on the wire at 400 kHz (%.2fx)%s\n",
+              bb, bb * 0.0125, wire, pace, (pace > 1 ? ": it does not keep 400 kHz" : "")
+       if (pace < 1) pace = 1
+       bus = bits * 2.5 * pace * 200 / 1e4  # percent
+       printf "the whole tick, raw + fused, moving: %d instructions besides the bus (%.1f %%) + %d bit times at %.2f us (%.1f %%) = %.1f %% of the M3; UART %.0f bytes a tick (%.1f %% of 921600 baud)\n",
+              tick, tick * cpu, bits, 2.5 * pace, bus, tick * cpu + bus, uart, uart * 10 * 200 / 921600 * 100
      }' "$dir/double/m3.out" "$dir/float/m3.out"

@@ -6,10 +6,14 @@
 #include <cstdlib>
 #include <span>
 
+#include "imufuse/drivers/bitbang_bus.hpp"
 #include "imufuse/drivers/bus_lane.hpp"
 #include "imufuse/drivers/mpu_registers.hpp"
 #include "imufuse/drivers/sensor_array.hpp"
 #include "imufuse/drivers/uart_frame.hpp"
+#include "imufuse/drivers/sim/virtual_clock.hpp"
+#include "lpc1768/board.hpp"
+#include "lpc1768/fio_line_port.hpp"
 #include "lpc1768/firmware_loop.hpp"
 #include "lpc1768/onchip_fusion.hpp"
 
@@ -142,13 +146,6 @@ __attribute__((noinline)) void step_fuse(lpc1768::OnchipFusion& fusion, const st
 }
 __attribute__((noinline)) void step_recover(drv::SensorArray& array, std::uint64_t t_ns) { array.recover(t_ns); }
 
-// The engine's clock for bring-up: time moves only when it is asked to wait.
-struct StepClock {
-  std::uint64_t t = 0;
-  std::uint64_t now() const { return t; }
-  void sleep_until(std::uint64_t x) { t = x > t ? x : t; }
-};
-
 // The engine and the fusion as the firmware's fused mode runs them, on four
 // parts that are still or, with `swing`, move (the health model's motion
 // term then works for every sensor and channel: the costly case).
@@ -158,7 +155,7 @@ bool engine_and_fusion_vectors(int swing, const char* tag) {
   drv::SequentialBusArray bus(buses);
   const auto specs = drv::one_sensor_per_bus(4, drv::MpuModel::mpu6050, drv::MpuSettings{});
   drv::SensorArray array(bus, std::span(specs.data(), 4));
-  StepClock clock;
+  drv::sim::VirtualClock clock;
   array.bring_up(clock);
   // The vectors of the moving array start with `tag`; its m3_ figures end with "_moving".
   char name[64];
@@ -189,7 +186,7 @@ bool engine_and_fusion_vectors(int swing, const char* tag) {
       read_ticks += t1 - t0;
       fuse_ticks += t2 - t1;
     }
-    step_recover(array, clock.t += 5000000);
+    step_recover(array, clock.t_ns += 5000000);
   }
   const std::uint64_t stack = vectors_stack_used();
   // No heap on the chip: the engine and the fusion, 400 samples, no malloc.
@@ -244,7 +241,7 @@ bool tick_vectors() {
   drv::SequentialBusArray bus(buses);
   CountingLink link;
   static lpc1768::FirmwareLoop loop(bus, link, 200);  // the fusion's kilobytes: not for the stack
-  StepClock clock;
+  drv::sim::VirtualClock clock;
   loop.bring_up(clock);
   drv::uart::Command mode;
   mode.seq = 1;
@@ -256,14 +253,14 @@ bool tick_vectors() {
   for (int k = 0; k < 400; ++k) {
     const std::uint64_t b0 = parts[0].bit_times(), s0 = link.sent;
     const std::uint64_t t0 = vectors_elapsed();
-    step_tick(loop, clock.t, static_cast<std::uint32_t>(clock.t / 1000));
+    step_tick(loop, clock.t_ns, static_cast<std::uint32_t>(clock.t_ns / 1000));
     const std::uint64_t t1 = vectors_elapsed();
     if (k >= 200) {
       instructions += t1 - t0;
       bits += parts[0].bit_times() - b0;
       bytes += link.sent - s0;
     }
-    clock.t += 5000000;
+    clock.t_ns += 5000000;
   }
   print("m3_instructions_per_tick", static_cast<double>(instructions) / 200);
   print("m3_bus_bit_times_per_tick", static_cast<double>(bits) / 200);
@@ -274,6 +271,93 @@ bool tick_vectors() {
   return loop.mode() == (drv::uart::kModeRaw | drv::uart::kModeFused) && loop.array().running_mask() == 0b1111U;
 }
 
+// The firmware's own bus code on the M3: BitBangBus over FioLinePort, as
+// main() builds it, on a register block that acknowledges like four slaves
+// (SDA low in every ninth clock after a START; data bits read as 1), under a
+// clock that jumps to each edge instead of waiting for it. The first read
+// records what each FIOPIN read returned; the measured ones replay that, so
+// the line model costs a load a read and the instructions are the engine's
+// work (with this clock's, which is cheaper than the chip's), to set against
+// the wire time it keeps: on the chip the rest of each bit is spent in
+// CycleClock::wait_until_ns.
+class AckingFio {
+ public:
+  static constexpr std::uint32_t kScl = 1U, kSda = 0x1EU;  // the board's: P2.0, P2.1..P2.4
+  class Pin {
+   public:
+    explicit Pin(AckingFio& f) : f_(f) {}
+    Pin& operator=(std::uint32_t v) {
+      f_.write(v);
+      return *this;
+    }
+    operator std::uint32_t() const { return f_.replaying_ ? f_.replay_[f_.next_++] : f_.record(); }
+
+   private:
+    AckingFio& f_;
+  };
+  std::uint32_t FIODIR = 0, FIOMASK = 0;
+  Pin FIOPIN{*this};
+
+  // From here on, each transaction's reads give what the recorded one's did.
+  bool replay() {
+    replaying_ = true;
+    next_ = 0;
+    return recorded_ <= replay_.size();
+  }
+  void rewind() { next_ = 0; }
+
+ private:
+  void write(std::uint32_t v) {
+    if (replaying_) return;
+    const bool scl = v & kScl, was_scl = last_ & kScl;
+    if (scl && !was_scl && ++clocks_ == 8) reading_ = v & kSda;  // R/W, the address byte's last bit
+    if (scl && was_scl && (last_ & kSda) && !(v & kSda)) clocks_ = 0;  // START or repeated START
+    last_ = v;
+  }
+  std::uint32_t read() const {
+    // The slave's ACK slots: the address byte's, and every byte's the master writes.
+    const bool ack = (last_ & kScl) && (clocks_ == 9 || (!reading_ && clocks_ && clocks_ % 9 == 0));
+    return ack ? last_ & ~kSda : last_;
+  }
+  std::uint32_t record() {
+    const std::uint32_t v = read();
+    if (recorded_ < replay_.size()) replay_[recorded_] = v;
+    ++recorded_;
+    return v;
+  }
+  std::uint32_t last_ = kScl | kSda;
+  std::uint32_t clocks_ = 0;
+  bool reading_ = false;
+  bool replaying_ = false;
+  std::array<std::uint32_t, 256> replay_{};
+  std::size_t recorded_ = 0;
+  mutable std::size_t next_ = 0;
+};
+
+bool bitbang_vectors() {
+  AckingFio fio;
+  drv::sim::VirtualLineClock clock;
+  lpc1768::FioLinePort<AckingFio, drv::sim::VirtualLineClock> port(fio, clock, lpc1768::board::i2c_pins());
+  drv::BitBangBus<lpc1768::FioLinePort<AckingFio, drv::sim::VirtualLineClock>> bus(port, drv::BitBangTiming::for_rate(400000));
+  std::array<std::uint8_t, 4 * 14> out{};
+  std::array<drv::Transfer, 4> results{};
+  bus.read_registers(0b1111U, drv::mpu::kAddress, drv::mpu::reg::ACCEL_XOUT_H, 14, out, results);
+  if (results[0].status != drv::BusStatus::ok || !fio.replay()) return false;
+  constexpr int kReads = 20;
+  const std::uint64_t t0 = vectors_elapsed(), v0 = clock.t_ns;
+  for (int k = 0; k < kReads; ++k) {
+    fio.rewind();
+    bus.read_registers(0b1111U, drv::mpu::kAddress, drv::mpu::reg::ACCEL_XOUT_H, 14, out, results);
+  }
+  const std::uint64_t t1 = vectors_elapsed(), v1 = clock.t_ns;
+  const double wire_ns = static_cast<double>(v1 - v0) / kReads;
+  print("bitbang_wire_us_per_14_byte_read", wire_ns / 1e3);
+  print("bitbang_status_0", static_cast<double>(results[0].status));
+  print("bitbang_byte_0", out[0]);
+  if (t1 > t0) print("m3_bitbang_instructions_per_14_byte_read", static_cast<double>(t1 - t0) / kReads);
+  return results[0].status == drv::BusStatus::ok && out[0] == 0xFF;
+}
+
 }  // namespace
 
 bool vectors_run() {
@@ -281,6 +365,7 @@ bool vectors_run() {
   const bool still = engine_and_fusion_vectors(0, "");
   const bool moving = engine_and_fusion_vectors(2000, "moving_");
   const bool tick = tick_vectors();
-  print("ok", frames && still && moving && tick ? 1 : 0);
-  return frames && still && moving && tick;
+  const bool wire = bitbang_vectors();
+  print("ok", frames && still && moving && tick && wire ? 1 : 0);
+  return frames && still && moving && tick && wire;
 }

@@ -12,7 +12,9 @@ set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 
 set(IMUFUSE_M3_FLAGS "-mcpu=cortex-m3 -mthumb -ffreestanding -fno-exceptions -fno-rtti -ffunction-sections -fdata-sections")
 set(CMAKE_C_FLAGS_INIT "-mcpu=cortex-m3 -mthumb -ffreestanding -ffunction-sections -fdata-sections")
-set(CMAKE_CXX_FLAGS_INIT "${IMUFUSE_M3_FLAGS} -fno-threadsafe-statics")
+# -Wno-psabi: GCC notes that passing a std::span changed ABI in GCC 7.1;
+# everything here is built by one compiler.
+set(CMAKE_CXX_FLAGS_INIT "${IMUFUSE_M3_FLAGS} -fno-threadsafe-statics -Wno-psabi")
 set(CMAKE_ASM_FLAGS_INIT "-mcpu=cortex-m3 -mthumb")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-mcpu=cortex-m3 -mthumb -Wl,--gc-sections")
 

@@ -36,6 +36,15 @@ class FioLinePort {
     for (std::size_t i = 0; i < scl_lines(); ++i) scl_all_ |= scl_bits_[i];
     for (std::size_t b = 0; b < pins_.buses; ++b) sda_all_ |= sda_bits_[b];
     ours_ = scl_all_ | sda_all_;
+    // The usual wiring (board.hpp's): bus b's SDA on pin first + b, and SCL
+    // shared or on pins in the same order. Then a levels word is the pins
+    // shifted, not a loop over the buses: the loops took a quarter of the
+    // engine's instructions a bit on the M3 (tests/m3, the bit-bang line).
+    sda_shift_ = pins_.sda[0];
+    scl_shift_ = pins_.scl[0];
+    in_order_ = true;
+    for (std::size_t b = 0; b < pins_.buses; ++b) in_order_ &= pins_.sda[b] == sda_shift_ + b;
+    for (std::size_t i = 0; i < scl_lines(); ++i) in_order_ &= pins_.scl[i] == scl_shift_ + i;
     // Released before they become outputs, so nothing is driven low at start.
     regs_.FIOMASK = ~ours_;
     regs_.FIOPIN = ours_;
@@ -48,12 +57,20 @@ class FioLinePort {
   bool shared_scl() const { return pins_.shared_scl; }
 
   bool set_scl(std::uint32_t levels) {
+    if (in_order_) {
+      scl_ = (levels << scl_shift_) & scl_all_;
+      return write();
+    }
     scl_ = 0;
     for (std::size_t i = 0; i < scl_lines(); ++i)
       if (levels >> i & 1U) scl_ |= scl_bits_[i];
     return write();
   }
   bool set_sda(std::uint32_t levels) {
+    if (in_order_) {
+      sda_ = (levels << sda_shift_) & sda_all_;
+      return write();
+    }
     sda_ = 0;
     for (std::size_t b = 0; b < pins_.buses; ++b)
       if (levels >> b & 1U) sda_ |= sda_bits_[b];
@@ -62,6 +79,11 @@ class FioLinePort {
   bool sample(imufuse::drivers::LineLevels& out) {
     const std::uint32_t pin = regs_.FIOPIN;
     ++calls_;
+    if (in_order_) {
+      out.scl = (pin & scl_all_) >> scl_shift_;
+      out.sda = (pin & sda_all_) >> sda_shift_;
+      return true;
+    }
     out = {};
     for (std::size_t i = 0; i < scl_lines(); ++i)
       if (pin & scl_bits_[i]) out.scl |= 1U << i;
@@ -89,6 +111,8 @@ class FioLinePort {
   std::array<std::uint32_t, imufuse::drivers::kMaxBuses> scl_bits_{}, sda_bits_{};
   std::uint32_t scl_all_ = 0, sda_all_ = 0, ours_ = 0;
   std::uint32_t scl_ = 0, sda_ = 0;  // the levels last written
+  std::uint8_t sda_shift_ = 0, scl_shift_ = 0;
+  bool in_order_ = false;
   std::uint64_t calls_ = 0;
 };
 

@@ -13,4 +13,12 @@ struct VirtualClock {
   void sleep_until(std::uint64_t t) { t_ns = std::max(t_ns, t); }
 };
 
+// The same for the edges of a LinePort (now_ns, wait_until_ns): a wait
+// jumps to its end, so a test sees the engine's work and the wire time apart.
+struct VirtualLineClock {
+  std::uint64_t t_ns = 0;
+  std::uint64_t now_ns() const { return t_ns; }
+  void wait_until_ns(std::uint64_t t) { t_ns = std::max(t_ns, t); }
+};
+
 }  // namespace imufuse::drivers::sim
