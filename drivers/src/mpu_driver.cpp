@@ -195,7 +195,7 @@ void MpuDriver::accept_sample(std::span<const std::uint8_t, 14> bytes, const Tra
 
 void MpuDriver::aim_check(std::size_t index) {
   const MpuConfigTable table = config();
-  check_index_ = index % table.size();
+  check_index_ = static_cast<std::uint8_t>(index % table.size());
   check_ = table[check_index_];
 }
 
@@ -204,7 +204,7 @@ void MpuDriver::accept_check(std::uint8_t value, const Transfer& t) {
   const RegisterSetting e = check_;
   aim_check(check_index_ + 1);
   const std::uint32_t hz = settings_.recheck_hz;
-  checks_wait_ = hz ? std::max<std::uint32_t>(1, settings_.sample_rate_hz / hz) : 1;
+  checks_wait_ = static_cast<std::uint16_t>(hz ? std::max<std::uint32_t>(1, settings_.sample_rate_hz / hz) : 1);
   if ((value & e.verify_mask) != (e.value & e.verify_mask)) {
     ++counters_.register_mismatch;
     reinitialise();

@@ -111,7 +111,6 @@ void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensor
   full_ = full;
   alarm2_ = config.inconsistency_sigma * config.inconsistency_sigma;
   clear2_ = alarm2_ / 4;
-  outlier2_ = config.outlier_sigma * config.outlier_sigma;
   alarms_ = config.inconsistency_sigma > 0;
   outliers_ = config.outlier_sigma > 0;
   offset_alpha_ = std::min(Real(1), Real(1) / (config.offset_tau_s * fs));
@@ -333,6 +332,7 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
   // Motion is known to be zero when the array is still (evaluate()): then
   // no sensor needs the motion term, and the comparisons are not made.
   const bool moving = motion2 > 0;
+  const Real outlier2 = config_.outlier_sigma * config_.outlier_sigma;  // used only when outliers_
   const Cache* k = nullptr;
   std::uint32_t t_mask = trusted;
   for (;;) {
@@ -373,10 +373,10 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
       clear[i] = !alarms_ || !(m2 >= clear2_ * s2[i]);
       const bool armed = t.checks >= kArmChecks;
       alarm[i] = armed && alarms_ && m2 > alarm_at;
-      outlier[i] = armed && outliers_ && e[i] * e[i] > outlier2_;
+      outlier[i] = armed && outliers_ && e[i] * e[i] > outlier2;
       if (in && (alarm[i] || outlier[i])) {
         const Real ratio = std::max(alarm[i] ? m2 / alarm_at : Real(0),
-                                      outlier[i] ? e[i] * e[i] / outlier2_ : Real(0));
+                                      outlier[i] ? e[i] * e[i] / outlier2 : Real(0));
         if (ratio > worst_ratio) {
           worst_ratio = ratio;
           worst = i;

@@ -121,10 +121,10 @@ class MpuDriver {
   // The table entry the next re-check reads, kept so that the engine, which
   // asks for it once per bus to group the buses, does not build the table
   // each time.
-  std::size_t check_index_ = 0;
   RegisterSetting check_{};
-  std::uint32_t checks_wait_ = 0;  // read cycles until the next re-check
+  std::uint8_t check_index_ = 0;  // of MpuConfigTable::kCapacity
   std::array<std::uint8_t, 14> previous_{};
+  std::uint16_t checks_wait_ = 0;  // read cycles until the next re-check
   int repeats_ = 0;
   bool mag_present_ = false;
   std::array<std::uint8_t, 3> asa_{};

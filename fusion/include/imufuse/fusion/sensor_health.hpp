@@ -261,11 +261,10 @@ class SensorHealthModel {
   int n_ = 0;
   Real fs_ = 200;
   Real alarm2_ = 0, clear2_ = 0;            // K^2, (K/2)^2
-  Real outlier2_ = 0;                       // outlier_sigma^2
-  bool alarms_ = false, outliers_ = false;  // K > 0, outlier_sigma > 0
   Real offset_alpha_ = 0, adapt_alpha_ = 0;
   std::uint32_t mean_samples_ = 1;          // 1 / offset_alpha_: a running mean until then
   bool checking_ = false;                   // any residual test or adaptation on
+  bool alarms_ = false, outliers_ = false;  // K > 0, outlier_sigma > 0
   std::uint32_t changed_ = 0;               // sensors whose state changed: summarise them
   std::array<bool, kChannels> full_{};
   SensorVariances r_config_{};
