@@ -1,6 +1,7 @@
 // The MPU configuration as data: a table of (register, value, verify mask)
 // built from the user's settings, applied in order, read back and verified,
-// and re-checked one entry per read cycle while running (PX4 style).
+// and re-checked one entry at a time while running (PX4 style: every read
+// cycle, or at MpuSettings::recheck_hz).
 #pragma once
 
 #include <array>

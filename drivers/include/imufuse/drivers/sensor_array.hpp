@@ -3,9 +3,9 @@
 //   - bring-up: every driver stepped together, so their 100 ms reset waits
 //     overlap, until each runs or has failed, or a time limit;
 //   - the read cycle: sensors that share an address form a group, read in
-//     lockstep with one parallel 14-byte burst, then one parallel read per
-//     distinct register for the drivers' configuration re-check (normally
-//     one: the tables are the same);
+//     lockstep with one parallel 14-byte burst, then, for the drivers due a
+//     configuration re-check, one parallel read per distinct register
+//     (normally one: the tables are the same);
 //   - re-initialisation: a sensor that fell out (a silent reset, stuck data)
 //     is stepped back up, at most one driver step per cycle, so a cycle stays
 //     short;
