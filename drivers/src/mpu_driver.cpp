@@ -203,8 +203,12 @@ void MpuDriver::accept_check(std::uint8_t value, const Transfer& t) {
   if (!count(t) || !running()) return;
   const RegisterSetting e = check_;
   aim_check(check_index_ + 1);
+  // Read cycles per re-check, from the rate asked for (the divider may round
+  // it a little: 300 Hz runs at 333), at least 1 and at most 65 535. Not from
+  // the table's own rate: that is a 64-bit division the firmware's flash
+  // has no room for.
   const std::uint32_t hz = settings_.recheck_hz;
-  checks_wait_ = static_cast<std::uint16_t>(hz ? std::max<std::uint32_t>(1, settings_.sample_rate_hz / hz) : 1);
+  checks_wait_ = static_cast<std::uint16_t>(hz ? std::clamp<std::uint32_t>(settings_.sample_rate_hz / hz, 1, 65535) : 1);
   if ((value & e.verify_mask) != (e.value & e.verify_mask)) {
     ++counters_.register_mismatch;
     reinitialise();

@@ -111,8 +111,10 @@ void SensorHealthModel::configure(const SensorHealthConfig& config, int n_sensor
   full_ = full;
   alarm2_ = config.inconsistency_sigma * config.inconsistency_sigma;
   clear2_ = alarm2_ / 4;
-  alarms_ = config.inconsistency_sigma > 0;
-  outliers_ = config.outlier_sigma > 0;
+  // On when their squares are: a sigma so small that its square underflows
+  // would alarm on every residual.
+  alarms_ = alarm2_ > 0;
+  outliers_ = config.outlier_sigma * config.outlier_sigma > 0;
   offset_alpha_ = std::min(Real(1), Real(1) / (config.offset_tau_s * fs));
   mean_samples_ = static_cast<std::uint32_t>(std::min(Real(1) / offset_alpha_, static_cast<Real>(kSaturate)));
   adapt_alpha_ = std::min(Real(1), Real(1) / (config.adaptive_tau_s * fs));
@@ -330,8 +332,9 @@ std::uint32_t SensorHealthModel::decide(int c, std::uint32_t present, std::uint3
   bool quiet[kMaxSensors] = {};  // the motion is below the noise: the noise may learn
   const Real* z = z_[c].data();
   // Motion is known to be zero when the array is still (evaluate()): then
-  // no sensor needs the motion term, and the comparisons are not made.
-  const bool moving = motion2 > 0;
+  // no sensor needs the motion term, and the comparisons are not made. (A
+  // NaN counts as moving, so that, as before, it lets no noise estimate learn.)
+  const bool moving = !(motion2 <= 0);
   const Real outlier2 = config_.outlier_sigma * config_.outlier_sigma;  // used only when outliers_
   const Cache* k = nullptr;
   std::uint32_t t_mask = trusted;

@@ -148,7 +148,8 @@ __attribute__((noinline)) void step_recover(drv::SensorArray& array, std::uint64
 
 // The engine and the fusion as the firmware's fused mode runs them, on four
 // parts that are still or, with `swing`, move (the health model's motion
-// term then works for every sensor and channel: the costly case).
+// term then works for every sensor and channel; with the integer 1/sqrt
+// that is no longer the dearer case).
 bool engine_and_fusion_vectors(int swing, const char* tag) {
   std::array<TinyMpu, 4> parts{TinyMpu(0, swing), TinyMpu(1, swing), TinyMpu(2, swing), TinyMpu(3, swing)};
   std::array<drv::RegisterBus*, 4> buses{&parts[0], &parts[1], &parts[2], &parts[3]};

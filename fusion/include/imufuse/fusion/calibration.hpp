@@ -45,8 +45,9 @@ struct TriadCalibration {
     return mat3_apply(matrix, u);
   }
 
-  // apply() of the identity, which gives x exactly (x * 1 - 0, then 1 x + 0 y
-  // + 0 z), without its arithmetic.
+  // apply() of the identity without its arithmetic: x exactly, for finite
+  // input (x * 1 - 0, then 1 x + 0 y + 0 z). A NaN stays on its own axis,
+  // where apply() would spread it (0 * NaN) to the other two.
   bool is_identity() const { return scale == Vec3{1, 1, 1} && bias == Vec3{} && matrix == kIdentity3; }
   static Vec3 pass(const Vec3& x, unsigned valid, unsigned& valid_out) {
     valid_out = valid;
