@@ -8,6 +8,7 @@
 # Both are built without exceptions or RTTI on every build, so anything that
 # would stop the core linking into the LPC1768 firmware fails here first.
 set(IMUFUSE_FUSION_CORE_SOURCES calibration.cpp lever_arm.cpp measurement_fusion.cpp pipeline.cpp sensor_health.cpp
+                                sensor_health_names.cpp
                                 steady_state_filter.cpp)
 list(TRANSFORM IMUFUSE_FUSION_CORE_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/)
 add_library(imufuse_fusion_core STATIC ${IMUFUSE_FUSION_CORE_SOURCES})

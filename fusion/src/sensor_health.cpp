@@ -53,39 +53,6 @@ bool finite_positive(Real v) { return std::isfinite(v) && v > 0; }
 
 }  // namespace
 
-const char* health_state_name(HealthState s) {
-  switch (s) {
-    case HealthState::Ok: return "ok";
-    case HealthState::Suspect: return "suspect";
-    case HealthState::Excluded: return "excluded";
-    case HealthState::Recovering: return "recovering";
-  }
-  return "unknown";
-}
-
-const char* health_reason_name(HealthReason r) {
-  switch (r) {
-    case HealthReason::None: return "none";
-    case HealthReason::Missing: return "missing";
-    case HealthReason::Saturated: return "saturated";
-    case HealthReason::Stuck: return "stuck";
-    case HealthReason::Inconsistent: return "inconsistent";
-  }
-  return "unknown";
-}
-
-std::array<NamedCounter, kHealthCounters> health_counter_list(const HealthCounters& c) {
-  return {{{"missing", c.missing},
-           {"saturated", c.saturated},
-           {"stuck", c.stuck},
-           {"inconsistent", c.inconsistent},
-           {"outlier", c.outlier},
-           {"recovering", c.recovering},
-           {"suspected", c.suspected},
-           {"excluded", c.excluded},
-           {"recovered", c.recovered}}};
-}
-
 const char* SensorHealthModel::config_error(const SensorHealthConfig& c) {
   if (!finite_non_negative(c.gyro_full_scale) || !finite_non_negative(c.accel_full_scale))
     return "full scale must be finite and >= 0";
